@@ -1,0 +1,87 @@
+//! Contact force models behind one trait, one model per file.
+//!
+//! Every model sees the same kinematics as LAMMPS's granular pair styles: `del = x_i − x_j`
+//! (or wall → particle for flat walls), `vr = v_i − v_j`, the two angular velocities and radii,
+//! and the effective mass (fixed and held particles and walls have infinite mass, so `m_eff` is the
+//! mass of the moving one). A model returns the force on `i` and the "tor" vector from which LAMMPS
+//! forms the torques: `T_i = −R_i tor`, `T_j = −R_j tor` (equivalently `T = −R n × F_t`).
+//!
+//! Dispatch is resolved once per run (generic monomorphisation), never per contact.
+
+pub mod hertz;
+pub mod hooke;
+
+pub use hertz::HertzMindlin;
+pub use hooke::HookeHistory;
+
+use jamflow_core::vec3::V3;
+
+/// Kinematics of one contact candidate (`rsq < (R_i + R_j)²` has already been checked).
+#[derive(Debug, Clone, Copy)]
+pub struct Kin {
+    /// x_i − x_j (minimum image), or (x_i − wall point) along the wall normal for walls.
+    pub del: V3,
+    pub rsq: f64,
+    pub radi: f64,
+    /// 0 for a flat wall.
+    pub radj: f64,
+    /// v_i − v_j (v_j = wall velocity for walls).
+    pub vr: V3,
+    pub wi: V3,
+    /// zero for a flat wall.
+    pub wj: V3,
+    pub meff: f64,
+}
+
+/// Output of one contact evaluation.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct ContactForce {
+    /// Force on particle i (the other body gets −f).
+    pub f: V3,
+    /// LAMMPS `tor` vector: T_i = −R_i·tor, T_j = −R_j·tor.
+    pub tor: V3,
+    /// Normal force magnitude along n (positive = repulsive), including damping.
+    pub fn_mag: f64,
+}
+
+/// A contact force model with a 3-component tangential history (shear displacement).
+pub trait ContactModel: Sync + Send {
+    /// Evaluate the contact. `shear` is the pair's tangential history; it is advanced by `dt`
+    /// when `update` is true (LAMMPS `shearupdate`: false during the setup force computation).
+    fn force(&self, k: &Kin, shear: &mut V3, dt: f64, update: bool) -> ContactForce;
+
+    /// Largest normal damping rate γ_n (1/s) this model can produce for contacts with effective mass
+    /// ≥ `meff_min`, for the γ_n Δt ≤ 0.5 stability rule. 0 for models without such a rate.
+    fn max_gamma_n(&self, meff_min: f64) -> f64;
+}
+
+/// Normal damping mode of the Hooke model (SPEC §1 [D] damping mode).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Damping {
+    /// Literal γ_n, γ_t (1/s) as a LAMMPS input would use them.
+    Gamma,
+    /// γ_n per pair from a target restitution e with that pair's m_eff; γ_t = γ_n · (γ_t/γ_n of the
+    /// literal values).
+    Restitution { e: f64 },
+}
+
+/// Damping ratio ζ of a linear spring–dashpot that gives restitution `e`:
+/// e = exp(−πζ/√(1−ζ²))  ⇔  ζ = −ln e / √(π² + ln² e).
+pub fn zeta_for_restitution(e: f64) -> f64 {
+    let l = e.ln();
+    -l / (std::f64::consts::PI * std::f64::consts::PI + l * l).sqrt()
+}
+
+/// Analytic restitution and contact time of the linear Hooke contact with normal damping
+/// (LAMMPS semantics: F_n = k_n δ − m_eff γ_n v_n). Returns (e, t_c); e = 0 and t_c = ∞ when
+/// overdamped (ζ ≥ 1).
+pub fn hooke_analytic(kn: f64, gamma_n: f64, meff: f64) -> (f64, f64) {
+    let w0 = (kn / meff).sqrt();
+    let zeta = gamma_n / (2.0 * w0);
+    if zeta >= 1.0 {
+        return (0.0, f64::INFINITY);
+    }
+    let wd = w0 * (1.0 - zeta * zeta).sqrt();
+    let e = (-std::f64::consts::PI * zeta / (1.0 - zeta * zeta).sqrt()).exp();
+    (e, std::f64::consts::PI / wd)
+}

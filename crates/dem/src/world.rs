@@ -1,0 +1,814 @@
+//! The DEM world and its time step (SPEC §1, LAMMPS `fix nve/sphere` semantics):
+//!
+//! ```text
+//! step():
+//!   1. initial_integrate   v += Δt/2 F/m;  x += Δt v;  ω += Δt/2 T/I        (moving only)
+//!   2. neighbour check     rebuild if any particle moved > skin/2 (wrap periodic, transfer history)
+//!   3. forces              pairs (half list, per-entry force buffer) → gather → walls → F_ext → m g
+//!   4. final_integrate     v += Δt/2 F/m;  ω += Δt/2 T/I; health checks (finite, inside, overlap)
+//! ```
+//!
+//! Determinism: the pair loop writes one force per list entry and every particle then sums its own
+//! entries in a fixed order, so results are bit-identical for any thread count.
+
+use jamflow_core::vec3::V3;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use crate::contact::{ContactForce, ContactModel, Kin};
+use crate::neighbor::{self, BoxDims, BuildInput, NeighborList};
+use crate::particles::{Particles, State};
+use crate::walls::PlaneWall;
+
+/// Numerical and geometric parameters of a DEM world.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct DemParams {
+    pub dt: f64,
+    /// Verlet skin (m); the list holds pairs closer than R_i + R_j + skin.
+    pub skin: f64,
+    pub gravity: V3,
+    pub bx: BoxDims,
+    pub walls: Vec<PlaneWall>,
+    /// Axes through which moving–immobile contacts are never taken (SPEC §4 [D]).
+    pub no_immobile_wrap: [bool; 3],
+    /// Reorder particles spatially every this many neighbour rebuilds (0 = never).
+    pub sort_every: u64,
+    /// Stop when a contact overlap exceeds this fraction of the smaller diameter (SPEC: 0.10).
+    pub max_overlap_fraction: f64,
+    /// A centre may lie this far outside a non-periodic box face before it counts as escaped (m).
+    pub escape_margin: f64,
+}
+
+/// Everything that evolves; serialised whole into checkpoints so that a restart continues
+/// bit-identically.
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+pub struct DemState {
+    pub p: Particles,
+    pub nl: NeighborList,
+    /// Tangential history of particle i with wall w at index i·n_walls + w.
+    pub wall_shear: Vec<V3>,
+    /// Positions at the last neighbour build.
+    pub x_ref: Vec<V3>,
+    /// Force of every list entry on its i particle and its `tor` vector (last evaluation).
+    pub pair_force: Vec<[f64; 6]>,
+    pub step: u64,
+    /// Time at step 0 (s); t = t0 + step·Δt.
+    pub t0: f64,
+    pub rebuilds: u64,
+    pub setup_done: bool,
+    /// Counters of the last force evaluation.
+    pub last: ForceStats,
+}
+
+/// Counters of one force evaluation.
+#[derive(Debug, Clone, Copy, Default, Serialize, Deserialize, PartialEq)]
+pub struct ForceStats {
+    pub pair_contacts: u64,
+    pub wall_contacts: u64,
+    /// Largest overlap divided by the smaller diameter of the pair (wall: by the diameter).
+    pub max_overlap_ratio: f64,
+}
+
+/// A run that went unstable: names the particle, step and quantity.
+#[derive(Debug, Clone, thiserror::Error, PartialEq)]
+pub enum DemError {
+    #[error("step {step}: particle {id}: {quantity} is not finite ({value})")]
+    NonFinite {
+        step: u64,
+        id: u64,
+        quantity: &'static str,
+        value: String,
+    },
+    #[error("step {step}: particle {id} left the domain: {axis}-coordinate {coord:.6e} m outside [{lo:.6e}, {hi:.6e}]")]
+    Escaped {
+        step: u64,
+        id: u64,
+        axis: char,
+        coord: f64,
+        lo: f64,
+        hi: f64,
+    },
+    #[error("step {step}: overlap between particle {id_i} and {other} is {ratio:.4} of the diameter (limit {limit})")]
+    Overlap {
+        step: u64,
+        id_i: u64,
+        other: String,
+        ratio: f64,
+        limit: f64,
+    },
+}
+
+/// Energies and momentum of the moving particles.
+#[derive(Debug, Clone, Copy, Default, Serialize)]
+pub struct Energies {
+    pub kinetic: f64,
+    pub rotational: f64,
+    /// Elastic energy stored in the contacts (normal + tangential springs).
+    pub elastic: f64,
+    pub momentum: V3,
+}
+
+/// Fixed number of rows per parallel block: block boundaries never depend on the thread count.
+const BLOCK: usize = 256;
+
+pub struct DemWorld<M: ContactModel> {
+    pub params: DemParams,
+    pub model: M,
+    pub state: DemState,
+    pool: Option<rayon::ThreadPool>,
+}
+
+impl<M: ContactModel> DemWorld<M> {
+    /// New world from particles. `threads` = 0 uses rayon's default.
+    pub fn new(params: DemParams, model: M, particles: Particles, threads: usize) -> Self {
+        let n = particles.len();
+        let nw = params.walls.len();
+        let state = DemState {
+            p: particles,
+            wall_shear: vec![[0.0; 3]; n * nw],
+            x_ref: Vec::new(),
+            ..Default::default()
+        };
+        Self::from_state(params, model, state, threads)
+    }
+
+    /// World from a saved state (checkpoint).
+    pub fn from_state(params: DemParams, model: M, state: DemState, threads: usize) -> Self {
+        let pool = if threads == 1 {
+            None
+        } else {
+            Some(
+                rayon::ThreadPoolBuilder::new()
+                    .num_threads(threads)
+                    .build()
+                    .expect("thread pool"),
+            )
+        };
+        DemWorld {
+            params,
+            model,
+            state,
+            pool,
+        }
+    }
+
+    pub fn threads(&self) -> usize {
+        self.pool.as_ref().map_or(1, |p| p.current_num_threads())
+    }
+
+    pub fn time(&self) -> f64 {
+        self.state.t0 + self.state.step as f64 * self.params.dt
+    }
+
+    /// LAMMPS `run` setup: build the neighbour list and evaluate forces without advancing the
+    /// tangential history. Does nothing when already done (e.g. after a restart).
+    pub fn setup(&mut self) -> Result<(), DemError> {
+        if self.state.setup_done {
+            return Ok(());
+        }
+        self.rebuild();
+        self.compute_forces(false);
+        self.state.setup_done = true;
+        self.check_overlap()?;
+        Ok(())
+    }
+
+    /// Advance one time step.
+    pub fn step(&mut self) -> Result<bool, DemError> {
+        if !self.state.setup_done {
+            self.setup()?;
+        }
+        self.initial_integrate();
+        let rebuilt = self.needs_rebuild();
+        if rebuilt {
+            self.rebuild();
+        }
+        self.compute_forces(true);
+        self.state.step += 1;
+        self.final_integrate()?;
+        self.check_overlap()?;
+        Ok(rebuilt)
+    }
+
+    /// Advance `n` steps.
+    pub fn run(&mut self, n: u64) -> Result<(), DemError> {
+        for _ in 0..n {
+            self.step()?;
+        }
+        Ok(())
+    }
+
+    fn initial_integrate(&mut self) {
+        let dt = self.params.dt;
+        let dtf = 0.5 * dt;
+        let dtfrotate = dtf / 0.4;
+        let p = &mut self.state.p;
+        for i in 0..p.x.len() {
+            if p.state[i] != State::Moving {
+                continue;
+            }
+            let m = p.mass[i];
+            let dtfm = dtf / m;
+            let f = p.f[i];
+            let v = &mut p.v[i];
+            v[0] += dtfm * f[0];
+            v[1] += dtfm * f[1];
+            v[2] += dtfm * f[2];
+            let x = &mut p.x[i];
+            x[0] += dt * v[0];
+            x[1] += dt * v[1];
+            x[2] += dt * v[2];
+            let r = p.radius[i];
+            let dtirotate = dtfrotate / (r * r * m);
+            let t = p.torque[i];
+            let w = &mut p.omega[i];
+            w[0] += dtirotate * t[0];
+            w[1] += dtirotate * t[1];
+            w[2] += dtirotate * t[2];
+        }
+    }
+
+    fn final_integrate(&mut self) -> Result<(), DemError> {
+        let dt = self.params.dt;
+        let dtf = 0.5 * dt;
+        let dtfrotate = dtf / 0.4;
+        let bx = self.params.bx;
+        let margin = self.params.escape_margin;
+        let p = &mut self.state.p;
+        let mut acc = 0.0;
+        let mut outside = false;
+        for i in 0..p.x.len() {
+            if p.state[i] != State::Moving {
+                continue;
+            }
+            let m = p.mass[i];
+            let dtfm = dtf / m;
+            let f = p.f[i];
+            let v = &mut p.v[i];
+            v[0] += dtfm * f[0];
+            v[1] += dtfm * f[1];
+            v[2] += dtfm * f[2];
+            let r = p.radius[i];
+            let dtirotate = dtfrotate / (r * r * m);
+            let t = p.torque[i];
+            let w = &mut p.omega[i];
+            w[0] += dtirotate * t[0];
+            w[1] += dtirotate * t[1];
+            w[2] += dtirotate * t[2];
+            let x = p.x[i];
+            acc += (x[0] + x[1] + x[2]) + (v[0] + v[1] + v[2]) + (w[0] + w[1] + w[2]);
+            for a in 0..3 {
+                if !bx.periodic[a] && (x[a] < bx.lo[a] - margin || x[a] > bx.hi[a] + margin) {
+                    outside = true;
+                }
+            }
+        }
+        if acc.is_finite() && !outside {
+            return Ok(());
+        }
+        Err(self.diagnose_state())
+    }
+
+    /// Find the first bad particle (rare path, after a failed cheap check).
+    fn diagnose_state(&self) -> DemError {
+        let p = &self.state.p;
+        let step = self.state.step;
+        let bx = self.params.bx;
+        for i in 0..p.len() {
+            for (name, val) in [
+                ("position", p.x[i]),
+                ("velocity", p.v[i]),
+                ("angular velocity", p.omega[i]),
+                ("force", p.f[i]),
+            ] {
+                if !val.iter().all(|c| c.is_finite()) {
+                    return DemError::NonFinite {
+                        step,
+                        id: p.id[i],
+                        quantity: name,
+                        value: format!("{val:?}"),
+                    };
+                }
+            }
+        }
+        for i in 0..p.len() {
+            if p.state[i] != State::Moving {
+                continue;
+            }
+            for a in 0..3 {
+                let x = p.x[i][a];
+                if !bx.periodic[a]
+                    && (x < bx.lo[a] - self.params.escape_margin
+                        || x > bx.hi[a] + self.params.escape_margin)
+                {
+                    return DemError::Escaped {
+                        step,
+                        id: p.id[i],
+                        axis: ['x', 'y', 'z'][a],
+                        coord: x,
+                        lo: bx.lo[a],
+                        hi: bx.hi[a],
+                    };
+                }
+            }
+        }
+        DemError::NonFinite {
+            step,
+            id: u64::MAX,
+            quantity: "state sum",
+            value: "non-finite".into(),
+        }
+    }
+
+    fn check_overlap(&self) -> Result<(), DemError> {
+        let lim = self.params.max_overlap_fraction;
+        if self.state.last.max_overlap_ratio <= lim {
+            return Ok(());
+        }
+        // locate the worst contact
+        let p = &self.state.p;
+        let nl = &self.state.nl;
+        let mut worst = (0.0, 0usize, String::new());
+        for i in 0..p.len() {
+            for k in nl.row(i) {
+                let j = nl.j[k] as usize;
+                let d = self.pair_del(i, j, nl.code[k]);
+                let r = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+                let ov = (p.radius[i] + p.radius[j] - r) / (2.0 * p.radius[i].min(p.radius[j]));
+                if ov > worst.0 {
+                    worst = (ov, i, format!("particle {}", p.id[j]));
+                }
+            }
+            for (w, wall) in self.params.walls.iter().enumerate() {
+                let ov = (p.radius[i] - wall.distance(p.x[i])) / (2.0 * p.radius[i]);
+                if p.state[i].is_moving() && ov > worst.0 {
+                    worst = (ov, i, format!("wall {w}"));
+                }
+            }
+        }
+        Err(DemError::Overlap {
+            step: self.state.step,
+            id_i: p.id[worst.1],
+            other: worst.2,
+            ratio: worst.0,
+            limit: lim,
+        })
+    }
+
+    #[inline(always)]
+    fn pair_del(&self, i: usize, j: usize, code: u8) -> V3 {
+        let p = &self.state.p;
+        let s = self.state.nl.shifts[code as usize];
+        [
+            p.x[i][0] - (p.x[j][0] - s[0]),
+            p.x[i][1] - (p.x[j][1] - s[1]),
+            p.x[i][2] - (p.x[j][2] - s[2]),
+        ]
+    }
+
+    fn needs_rebuild(&self) -> bool {
+        let trig = 0.25 * self.params.skin * self.params.skin;
+        let p = &self.state.p;
+        let xr = &self.state.x_ref;
+        if xr.len() != p.len() {
+            return true;
+        }
+        for i in 0..p.len() {
+            let a = p.x[i];
+            let b = xr[i];
+            let d = (a[0] - b[0]) * (a[0] - b[0])
+                + (a[1] - b[1]) * (a[1] - b[1])
+                + (a[2] - b[2]) * (a[2] - b[2]);
+            if d > trig {
+                return true;
+            }
+        }
+        false
+    }
+
+    /// Wrap periodic coordinates, optionally reorder spatially, rebuild the list and carry the
+    /// tangential history over.
+    pub fn rebuild(&mut self) {
+        let bx = self.params.bx;
+        let p = &mut self.state.p;
+        for i in 0..p.len() {
+            for a in 0..3 {
+                if !bx.periodic[a] {
+                    continue;
+                }
+                let prd = bx.hi[a] - bx.lo[a];
+                let x = &mut p.x[i][a];
+                if *x < bx.lo[a] {
+                    *x += prd;
+                    p.image[i][a] -= 1;
+                }
+                if *x >= bx.hi[a] {
+                    *x -= prd;
+                    *x = x.max(bx.lo[a]);
+                    p.image[i][a] += 1;
+                }
+            }
+        }
+        let mut perm: Option<Vec<u32>> = None;
+        if self.params.sort_every > 0 && self.state.rebuilds % self.params.sort_every == 0 {
+            let pm = spatial_order(
+                &p.x,
+                &bx,
+                2.0 * p.radius.iter().cloned().fold(0.0, f64::max) + self.params.skin,
+            );
+            if pm.iter().enumerate().any(|(a, &b)| a as u32 != b) {
+                p.permute(&pm);
+                let nw = self.params.walls.len();
+                let old = std::mem::take(&mut self.state.wall_shear);
+                self.state.wall_shear = pm
+                    .iter()
+                    .flat_map(|&o| old[o as usize * nw..(o as usize + 1) * nw].iter().copied())
+                    .collect();
+                perm = Some(pm);
+            }
+        }
+        let immobile: Vec<bool> = p.state.iter().map(|s| !s.is_moving()).collect();
+        let threads = self.pool.as_ref().map_or(1, |t| t.current_num_threads());
+        let inp = BuildInput {
+            x: &p.x,
+            radius: &p.radius,
+            immobile: &immobile,
+            bx: &bx,
+            skin: self.params.skin,
+            no_immobile_wrap: self.params.no_immobile_wrap,
+            threads,
+        };
+        let mut nl = match &self.pool {
+            Some(pool) => pool.install(|| neighbor::build(&inp)),
+            None => neighbor::build(&inp),
+        };
+        if !self.state.nl.offs.is_empty() {
+            nl.transfer_history(&self.state.nl, perm.as_deref());
+        }
+        self.state.nl = nl;
+        self.state.x_ref = p.x.clone();
+        self.state.pair_force.resize(self.state.nl.len(), [0.0; 6]);
+        self.state.rebuilds += 1;
+    }
+
+    /// Evaluate all forces and torques at the current positions and velocities.
+    pub fn compute_forces(&mut self, update: bool) {
+        let dt = self.params.dt;
+        let n = self.state.p.len();
+        let st = &mut self.state;
+        let p = &st.p;
+        let nl = &mut st.nl;
+        st.pair_force.resize(nl.len(), [0.0; 6]);
+        let model = &self.model;
+
+        // --- 1. pair loop: one force per entry, in fixed row blocks -------------------------
+        let nblocks = n.div_ceil(BLOCK);
+        let mut jobs: Vec<(usize, &mut [V3], &mut [[f64; 6]])> = Vec::with_capacity(nblocks);
+        {
+            let mut shear_rest: &mut [V3] = &mut nl.shear;
+            let mut pf_rest: &mut [[f64; 6]] = &mut st.pair_force;
+            for b in 0..nblocks {
+                let e0 = nl.offs[b * BLOCK] as usize;
+                let e1 = nl.offs[((b + 1) * BLOCK).min(n)] as usize;
+                let (s, sr) = std::mem::take(&mut shear_rest).split_at_mut(e1 - e0);
+                let (f, fr) = std::mem::take(&mut pf_rest).split_at_mut(e1 - e0);
+                shear_rest = sr;
+                pf_rest = fr;
+                jobs.push((b, s, f));
+            }
+        }
+        let offs = &nl.offs;
+        let js = &nl.j;
+        let codes = &nl.code;
+        let shifts = &nl.shifts;
+        let block_job = |(b, shear, pf): (usize, &mut [V3], &mut [[f64; 6]])| -> (u64, f64) {
+            let mut contacts = 0u64;
+            let mut maxov = 0.0f64;
+            let base = offs[b * BLOCK] as usize;
+            for i in b * BLOCK..((b + 1) * BLOCK).min(n) {
+                let xi = p.x[i];
+                let ri = p.radius[i];
+                let mi = p.mass[i];
+                let mov_i = p.state[i].is_moving();
+                for k in offs[i] as usize..offs[i + 1] as usize {
+                    let kk = k - base;
+                    let j = js[k] as usize;
+                    let s = shifts[codes[k] as usize];
+                    let xj = p.x[j];
+                    let del = [
+                        xi[0] - (xj[0] - s[0]),
+                        xi[1] - (xj[1] - s[1]),
+                        xi[2] - (xj[2] - s[2]),
+                    ];
+                    let rsq = del[0] * del[0] + del[1] * del[1] + del[2] * del[2];
+                    let rj = p.radius[j];
+                    let radsum = ri + rj;
+                    if rsq >= radsum * radsum {
+                        shear[kk] = [0.0; 3];
+                        pf[kk] = [0.0; 6];
+                        continue;
+                    }
+                    let mj = p.mass[j];
+                    let meff = if !mov_i {
+                        mj
+                    } else if !p.state[j].is_moving() {
+                        mi
+                    } else {
+                        mi * mj / (mi + mj)
+                    };
+                    let vi = p.v[i];
+                    let vj = p.v[j];
+                    let kin = Kin {
+                        del,
+                        rsq,
+                        radi: ri,
+                        radj: rj,
+                        vr: [vi[0] - vj[0], vi[1] - vj[1], vi[2] - vj[2]],
+                        wi: p.omega[i],
+                        wj: p.omega[j],
+                        meff,
+                    };
+                    let cf: ContactForce = model.force(&kin, &mut shear[kk], dt, update);
+                    pf[kk] = [cf.f[0], cf.f[1], cf.f[2], cf.tor[0], cf.tor[1], cf.tor[2]];
+                    contacts += 1;
+                    let ov = (radsum - rsq.sqrt()) / (2.0 * ri.min(rj));
+                    maxov = maxov.max(ov);
+                }
+            }
+            (contacts, maxov)
+        };
+        let results: Vec<(u64, f64)> = match &self.pool {
+            Some(pool) => pool.install(|| jobs.into_par_iter().map(block_job).collect()),
+            None => jobs.into_iter().map(block_job).collect(),
+        };
+        let mut stats = ForceStats::default();
+        for (c, m) in results {
+            stats.pair_contacts += c;
+            stats.max_overlap_ratio = stats.max_overlap_ratio.max(m);
+        }
+
+        // --- 2. gather + walls + external + gravity, per particle --------------------------
+        let pf = &st.pair_force;
+        let nl = &st.nl;
+        let walls = &self.params.walls;
+        let g = self.params.gravity;
+        let p = &mut st.p;
+        let wall_shear = &mut st.wall_shear;
+        let radius = &p.radius;
+        let mass = &p.mass;
+        let pstate = &p.state;
+        let x = &p.x;
+        let v = &p.v;
+        let omega = &p.omega;
+        let f_ext = &p.f_ext;
+        let nw = walls.len();
+        let gather = |i: usize, f: &mut V3, t: &mut V3, wsh: &mut [V3]| -> (u64, f64) {
+            let mut fx = [0.0; 3];
+            let mut tr = [0.0; 3];
+            for e in &pf[nl.offs[i] as usize..nl.offs[i + 1] as usize] {
+                fx[0] += e[0];
+                fx[1] += e[1];
+                fx[2] += e[2];
+                tr[0] += e[3];
+                tr[1] += e[4];
+                tr[2] += e[5];
+            }
+            for &k in &nl.in_k[nl.in_offs[i] as usize..nl.in_offs[i + 1] as usize] {
+                let e = &pf[k as usize];
+                fx[0] -= e[0];
+                fx[1] -= e[1];
+                fx[2] -= e[2];
+                tr[0] += e[3];
+                tr[1] += e[4];
+                tr[2] += e[5];
+            }
+            let r = radius[i];
+            let mut tq = [-r * tr[0], -r * tr[1], -r * tr[2]];
+            let mut wc = 0u64;
+            let mut wov = 0.0f64;
+            if pstate[i].is_moving() {
+                for (w, wall) in walls.iter().enumerate() {
+                    let dist = wall.distance(x[i]);
+                    let sh = &mut wsh[w];
+                    if dist * dist > r * r {
+                        *sh = [0.0; 3];
+                        continue;
+                    }
+                    let del = [
+                        dist * wall.normal[0],
+                        dist * wall.normal[1],
+                        dist * wall.normal[2],
+                    ];
+                    let kin = Kin {
+                        del,
+                        rsq: del[0] * del[0] + del[1] * del[1] + del[2] * del[2],
+                        radi: r,
+                        radj: 0.0,
+                        vr: [
+                            v[i][0] - wall.velocity[0],
+                            v[i][1] - wall.velocity[1],
+                            v[i][2] - wall.velocity[2],
+                        ],
+                        wi: omega[i],
+                        wj: [0.0; 3],
+                        meff: mass[i],
+                    };
+                    let cf = model.force(&kin, sh, dt, update);
+                    fx[0] += cf.f[0];
+                    fx[1] += cf.f[1];
+                    fx[2] += cf.f[2];
+                    tq[0] -= r * cf.tor[0];
+                    tq[1] -= r * cf.tor[1];
+                    tq[2] -= r * cf.tor[2];
+                    wc += 1;
+                    wov = wov.max((r - dist) / (2.0 * r));
+                }
+                let m = mass[i];
+                fx[0] += f_ext[i][0] + m * g[0];
+                fx[1] += f_ext[i][1] + m * g[1];
+                fx[2] += f_ext[i][2] + m * g[2];
+            } else {
+                fx[0] += f_ext[i][0];
+                fx[1] += f_ext[i][1];
+                fx[2] += f_ext[i][2];
+            }
+            *f = fx;
+            *t = tq;
+            (wc, wov)
+        };
+        let mut gjobs: Vec<(usize, &mut [V3], &mut [V3], &mut [V3])> = Vec::with_capacity(nblocks);
+        {
+            let mut fr: &mut [V3] = &mut p.f;
+            let mut tr: &mut [V3] = &mut p.torque;
+            let mut wr: &mut [V3] = wall_shear;
+            for b in 0..nblocks {
+                let len = BLOCK.min(n - b * BLOCK);
+                let (a, r1) = std::mem::take(&mut fr).split_at_mut(len);
+                let (c, r2) = std::mem::take(&mut tr).split_at_mut(len);
+                let (d, r3) = std::mem::take(&mut wr).split_at_mut(len * nw);
+                fr = r1;
+                tr = r2;
+                wr = r3;
+                gjobs.push((b, a, c, d));
+            }
+        }
+        let gather_block = |(b, f, t, ws): (usize, &mut [V3], &mut [V3], &mut [V3])| -> (u64, f64) {
+            let mut acc = (0u64, 0.0f64);
+            for li in 0..f.len() {
+                let i = b * BLOCK + li;
+                let (c, m) = gather(i, &mut f[li], &mut t[li], &mut ws[li * nw..(li + 1) * nw]);
+                acc.0 += c;
+                acc.1 = acc.1.max(m);
+            }
+            acc
+        };
+        let wres: Vec<(u64, f64)> = match &self.pool {
+            Some(pool) => pool.install(|| gjobs.into_par_iter().map(gather_block).collect()),
+            None => gjobs.into_iter().map(gather_block).collect(),
+        };
+        for (c, m) in wres {
+            stats.wall_contacts += c;
+            stats.max_overlap_ratio = stats.max_overlap_ratio.max(m);
+        }
+        st.last = stats;
+    }
+
+    /// Kinetic, rotational and elastic energy and linear momentum of the moving particles.
+    pub fn energies(&self) -> Energies
+    where
+        M: Potential,
+    {
+        let p = &self.state.p;
+        let mut e = Energies::default();
+        for i in 0..p.len() {
+            if !p.state[i].is_moving() {
+                continue;
+            }
+            let m = p.mass[i];
+            let v = p.v[i];
+            let w = p.omega[i];
+            let inertia = 0.4 * m * p.radius[i] * p.radius[i];
+            e.kinetic += 0.5 * m * (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+            e.rotational += 0.5 * inertia * (w[0] * w[0] + w[1] * w[1] + w[2] * w[2]);
+            for a in 0..3 {
+                e.momentum[a] += m * v[a];
+            }
+        }
+        let nl = &self.state.nl;
+        for i in 0..p.len() {
+            for k in nl.row(i) {
+                let j = nl.j[k] as usize;
+                let d = self.pair_del(i, j, nl.code[k]);
+                let r = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+                let delta = p.radius[i] + p.radius[j] - r;
+                if delta > 0.0 {
+                    e.elastic +=
+                        self.model
+                            .elastic_energy(delta, p.radius[i], p.radius[j], nl.shear[k]);
+                }
+            }
+            if p.state[i].is_moving() {
+                for (w, wall) in self.params.walls.iter().enumerate() {
+                    let delta = p.radius[i] - wall.distance(p.x[i]);
+                    if delta > 0.0 {
+                        e.elastic += self.model.elastic_energy(
+                            delta,
+                            p.radius[i],
+                            0.0,
+                            self.state.wall_shear[i * self.params.walls.len() + w],
+                        );
+                    }
+                }
+            }
+        }
+        e
+    }
+
+    /// Index of each particle id (ids are unique).
+    pub fn index_of_ids(&self) -> std::collections::HashMap<u64, usize> {
+        self.state
+            .p
+            .id
+            .iter()
+            .enumerate()
+            .map(|(i, &id)| (id, i))
+            .collect()
+    }
+
+    /// Unwrapped position of particle i (adds the periodic image counters).
+    pub fn unwrapped(&self, i: usize) -> V3 {
+        let l = self.params.bx.len();
+        let p = &self.state.p;
+        [
+            p.x[i][0] + p.image[i][0] as f64 * l[0],
+            p.x[i][1] + p.image[i][1] as f64 * l[1],
+            p.x[i][2] + p.image[i][2] as f64 * l[2],
+        ]
+    }
+
+    /// Visit every touching contact: (i, j or None for a wall, force on i, contact normal n (from j to i)).
+    pub fn for_each_contact(&self, mut f: impl FnMut(usize, Option<usize>, V3, V3)) {
+        let p = &self.state.p;
+        let nl = &self.state.nl;
+        for i in 0..p.len() {
+            for k in nl.row(i) {
+                let e = self.state.pair_force[k];
+                if e[0] == 0.0 && e[1] == 0.0 && e[2] == 0.0 {
+                    continue;
+                }
+                let j = nl.j[k] as usize;
+                let d = self.pair_del(i, j, nl.code[k]);
+                let r = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+                f(
+                    i,
+                    Some(j),
+                    [e[0], e[1], e[2]],
+                    [d[0] / r, d[1] / r, d[2] / r],
+                );
+            }
+        }
+    }
+}
+
+/// Elastic energy of a contact, for conservation checks.
+pub trait Potential {
+    fn elastic_energy(&self, delta: f64, ri: f64, rj: f64, shear: V3) -> f64;
+}
+
+impl Potential for crate::contact::HookeHistory {
+    fn elastic_energy(&self, delta: f64, _ri: f64, _rj: f64, s: V3) -> f64 {
+        0.5 * self.kn * delta * delta + 0.5 * self.kt * (s[0] * s[0] + s[1] * s[1] + s[2] * s[2])
+    }
+}
+
+impl Potential for crate::contact::HertzMindlin {
+    fn elastic_energy(&self, delta: f64, ri: f64, rj: f64, s: V3) -> f64 {
+        let reff = if rj > 0.0 { ri * rj / (ri + rj) } else { ri };
+        let kt = 8.0 * self.g_star * (reff * delta).sqrt();
+        8.0 / 15.0 * self.e_star * reff.sqrt() * delta.powf(2.5)
+            + 0.5 * kt * (s[0] * s[0] + s[1] * s[1] + s[2] * s[2])
+    }
+}
+
+/// Permutation (new → old) that orders particles by their cell in a grid of size ≈ `cell`.
+fn spatial_order(x: &[V3], bx: &BoxDims, cell: f64) -> Vec<u32> {
+    let l = bx.len();
+    let nc: Vec<usize> = (0..3)
+        .map(|a| ((l[a] / cell).floor() as usize).max(1))
+        .collect();
+    let key = |p: &V3| -> usize {
+        let mut c = [0usize; 3];
+        for a in 0..3 {
+            let t = ((p[a] - bx.lo[a]) / l[a] * nc[a] as f64).floor();
+            c[a] = if t < 0.0 {
+                0
+            } else {
+                (t as usize).min(nc[a] - 1)
+            };
+        }
+        (c[0] * nc[1] + c[1]) * nc[2] + c[2]
+    };
+    let mut idx: Vec<u32> = (0..x.len() as u32).collect();
+    idx.sort_by_key(|&i| key(&x[i as usize]));
+    idx
+}
