@@ -5,6 +5,7 @@
 
 pub mod checkpoint;
 pub mod contact;
+pub mod lammps;
 pub mod neighbor;
 pub mod particles;
 pub mod timestep;

@@ -699,3 +699,95 @@ pub fn timestep_rule() -> Check {
         0.05,
     )
 }
+
+/// The committed LAMMPS reference (tests/data/lammps): initial state and dump at steps 0 and 2000.
+pub const LAMMPS_INITIAL: &str = include_str!("../../../tests/data/lammps/traj_initial.data");
+pub const LAMMPS_DUMP: &str = include_str!("../../../tests/data/lammps/traj_final.dump");
+
+/// Build particles from a LAMMPS data file: `fixed_types` become fixed particles.
+pub fn particles_from_data(data: &crate::lammps::DataFile, fixed_types: &[u32]) -> Particles {
+    let mut p = Particles::default();
+    for a in &data.atoms {
+        let state = if fixed_types.contains(&a.atom_type) {
+            State::Fixed
+        } else {
+            State::Moving
+        };
+        p.push(a.id, a.x, a.v, a.omega, 0.5 * a.diameter, a.density, state);
+    }
+    p
+}
+
+/// The LAMMPS anchor/reference setting: x periodic, flat Table-1 walls at y, z = lo, hi.
+pub fn lammps_params(data: &crate::lammps::DataFile, dt: f64) -> DemParams {
+    DemParams {
+        dt,
+        skin: 2e-4,
+        gravity: [0.0; 3],
+        bx: BoxDims {
+            lo: data.lo,
+            hi: data.hi,
+            periodic: [true, false, false],
+        },
+        walls: vec![
+            PlaneWall::axis(1, data.lo[1], true),
+            PlaneWall::axis(1, data.hi[1], false),
+            PlaneWall::axis(2, data.lo[2], true),
+            PlaneWall::axis(2, data.hi[2], false),
+        ],
+        no_immobile_wrap: [false; 3],
+        sort_every: 0,
+        max_overlap_fraction: 0.1,
+        escape_margin: 0.0,
+    }
+}
+
+/// Agreement with LAMMPS: the committed reference trajectory (120 spheres, 4 frozen, walls,
+/// friction, 2000 steps of 2 µs) is matched from the same initial state.
+pub fn lammps_trajectory() -> Vec<Check> {
+    let run = || -> Result<(f64, f64, f64, usize), String> {
+        let data = crate::lammps::parse_data(LAMMPS_INITIAL).map_err(|e| e.to_string())?;
+        let frames = crate::lammps::parse_dump(LAMMPS_DUMP).map_err(|e| e.to_string())?;
+        let last = frames.last().ok_or("empty dump")?;
+        let p = particles_from_data(&data, &[2]);
+        let params = lammps_params(&data, 2e-6);
+        let lx = params.bx.hi[0] - params.bx.lo[0];
+        let mut w = DemWorld::new(params, HookeHistory::paper_table1(), p, 1);
+        w.setup().map_err(|e| e.to_string())?;
+        w.run(last.step).map_err(|e| e.to_string())?;
+        let idx = w.index_of_ids();
+        let c = |n: &str| last.col(n).ok_or(format!("dump has no column {n}"));
+        let (cid, cty, cx, cv, cw) = (c("id")?, c("type")?, c("x")?, c("vx")?, c("omegax")?);
+        let (mut ex, mut ev, mut ew) = (0.0f64, 0.0f64, 0.0f64);
+        let mut n = 0;
+        let st = &w.state.p;
+        for row in &last.rows {
+            if row[cty] as u32 == 2 {
+                continue;
+            }
+            let i = idx[&(row[cid] as u64)];
+            let d = 2.0 * st.radius[i];
+            for a in 0..3 {
+                let mut dx = st.x[i][a] - row[cx + a];
+                if a == 0 {
+                    dx -= lx * (dx / lx).round();
+                }
+                ex = ex.max(dx.abs() / d);
+                let vs = row[cv + a].abs().max(1e-3);
+                ev = ev.max((st.v[i][a] - row[cv + a]).abs() / vs.max(0.1));
+                ew = ew.max((st.omega[i][a] - row[cw + a]).abs() / 100.0);
+            }
+            n += 1;
+        }
+        Ok((ex, ev, ew, n))
+    };
+    match run() {
+        Ok((ex, ev, ew, n)) => vec![
+            Check::at_most("lammps-trajectory", "max |x - x_LAMMPS| / d after 2000 steps", ex, 1e-8)
+                .with_note(format!("{n} moving particles + 4 frozen, walls, friction; LAMMPS 29 Sep 2021 (Debian 20220106) reference")),
+            Check::at_most("lammps-trajectory-velocity", "max |v - v_LAMMPS| / 0.1 m/s after 2000 steps", ev, 1e-6),
+            Check::at_most("lammps-trajectory-spin", "max |ω - ω_LAMMPS| / 100 rad/s after 2000 steps", ew, 1e-6),
+        ],
+        Err(e) => vec![Check::failed("lammps-trajectory", "max |x - x_LAMMPS| / d after 2000 steps", e)],
+    }
+}

@@ -43,3 +43,12 @@ fn v5_sliding_sphere_ends_rolling_at_five_sevenths() {
 fn v6_hertz_contact_time_and_overlap_match_analytic() {
     assert_all(validate::v6());
 }
+
+#[test]
+fn trajectory_matches_committed_lammps_reference_to_1e_8_d() {
+    let checks = validate::lammps_trajectory();
+    for c in &checks {
+        eprintln!("{} {} {}", c.id, c.measured, c.pass);
+    }
+    assert_all(checks);
+}
