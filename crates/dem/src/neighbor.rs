@@ -32,6 +32,8 @@ impl BoxDims {
 pub struct NeighborList {
     /// Row offsets, length n + 1.
     pub offs: Vec<u32>,
+    /// Particle i of each entry (rows are contiguous: a flat pair list).
+    pub i: Vec<u32>,
     /// Neighbour index j (> i) of each entry.
     pub j: Vec<u32>,
     /// Image code of j (index into the shift table of this list).
@@ -41,6 +43,8 @@ pub struct NeighborList {
     /// Incoming entries of each particle (entries whose j is this particle), CSR.
     pub in_offs: Vec<u32>,
     pub in_k: Vec<u32>,
+    /// j of each incoming entry (parallel to `in_k`).
+    pub in_j: Vec<u32>,
     /// Shift vectors added to x_i − x_j for each image code.
     pub shifts: Vec<V3>,
 }
@@ -242,17 +246,21 @@ pub fn build(inp: &BuildInput) -> NeighborList {
     let total: usize = blocks.iter().map(|b| b.1.len()).sum();
     let mut nl = NeighborList {
         offs: Vec::with_capacity(n + 1),
+        i: Vec::with_capacity(total),
         j: Vec::with_capacity(total),
         code: Vec::with_capacity(total),
         shear: vec![[0.0; 3]; total],
         in_offs: vec![0; n + 1],
         in_k: vec![0; total],
+        in_j: vec![0; total],
         shifts: shift_table(bx),
     };
     nl.offs.push(0);
     for (counts, js, codes) in blocks {
         let mut o = *nl.offs.last().unwrap();
         for c in counts {
+            let row = nl.offs.len() as u32 - 1;
+            nl.i.extend(std::iter::repeat_n(row, c as usize));
             o += c;
             nl.offs.push(o);
         }
@@ -269,6 +277,7 @@ pub fn build(inp: &BuildInput) -> NeighborList {
     let mut fillin: Vec<u32> = nl.in_offs[..n].to_vec();
     for (k, &j) in nl.j.iter().enumerate() {
         nl.in_k[fillin[j as usize] as usize] = k as u32;
+        nl.in_j[fillin[j as usize] as usize] = j;
         fillin[j as usize] += 1;
     }
     nl

@@ -791,3 +791,47 @@ pub fn lammps_trajectory() -> Vec<Check> {
         Err(e) => vec![Check::failed("lammps-trajectory", "max |x - x_LAMMPS| / d after 2000 steps", e)],
     }
 }
+
+/// Result of one benchmark system.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct BenchResult {
+    pub system: String,
+    pub particles: usize,
+    pub steps: u64,
+    pub threads: usize,
+    pub particle_steps_per_s: f64,
+    pub seconds: f64,
+    pub rebuilds: u64,
+    pub contacts_end: u64,
+    pub bytes_per_particle: f64,
+}
+
+/// Run an anchor system (LAMMPS data file text) for `warm` + `steps` steps with the Table-1 law.
+pub fn bench_system(name: &str, data_text: &str, warm: u64, steps: u64, threads: usize) -> Result<BenchResult, String> {
+    let data = crate::lammps::parse_data(data_text).map_err(|e| e.to_string())?;
+    let p = particles_from_data(&data, &[]);
+    let n = p.len();
+    let mut params = lammps_params(&data, 2e-6);
+    params.sort_every = 20;
+    if let Ok(sk) = std::env::var("JAMFLOW_SKIN") {
+        params.skin = sk.parse().map_err(|_| "bad JAMFLOW_SKIN")?;
+    }
+    let mut w = DemWorld::new(params, HookeHistory::paper_table1(), p, threads);
+    w.setup().map_err(|e| e.to_string())?;
+    w.run(warm).map_err(|e| e.to_string())?;
+    let r0 = w.state.rebuilds;
+    let t = std::time::Instant::now();
+    w.run(steps).map_err(|e| e.to_string())?;
+    let secs = t.elapsed().as_secs_f64();
+    Ok(BenchResult {
+        system: name.to_string(),
+        particles: n,
+        steps,
+        threads,
+        particle_steps_per_s: n as f64 * steps as f64 / secs,
+        seconds: secs,
+        rebuilds: w.state.rebuilds - r0,
+        contacts_end: w.state.last.pair_contacts + w.state.last.wall_contacts,
+        bytes_per_particle: w.state.memory_bytes() as f64 / n as f64,
+    })
+}

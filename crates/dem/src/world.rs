@@ -47,10 +47,17 @@ pub struct DemState {
     pub nl: NeighborList,
     /// Tangential history of particle i with wall w at index i·n_walls + w.
     pub wall_shear: Vec<V3>,
+    /// (particle, wall) pairs closer than R_i + skin at the last neighbour build (only those
+    /// walls can touch the particle before the next build), ordered by particle.
+    pub wall_pairs: Vec<(u32, u8)>,
+    /// Offsets into `wall_pairs` of each particle block.
+    pub wall_block_offs: Vec<u32>,
     /// Positions at the last neighbour build.
     pub x_ref: Vec<V3>,
     /// Force of every list entry on its i particle and its `tor` vector (last evaluation).
     pub pair_force: Vec<[f64; 6]>,
+    /// 1 where the entry was touching at the last evaluation (its `pair_force` is valid).
+    pub touch: Vec<u8>,
     pub step: u64,
     /// Time at step 0 (s); t = t0 + step·Δt.
     pub t0: f64,
@@ -167,6 +174,7 @@ impl<M: ContactModel> DemWorld<M> {
             return Ok(());
         }
         self.rebuild();
+        self.check_inside()?;
         self.compute_forces(false);
         self.state.setup_done = true;
         self.check_overlap()?;
@@ -178,10 +186,10 @@ impl<M: ContactModel> DemWorld<M> {
         if !self.state.setup_done {
             self.setup()?;
         }
-        self.initial_integrate();
-        let rebuilt = self.needs_rebuild();
+        let rebuilt = self.initial_integrate();
         if rebuilt {
             self.rebuild();
+            self.check_inside()?;
         }
         self.compute_forces(true);
         self.state.step += 1;
@@ -198,72 +206,77 @@ impl<M: ContactModel> DemWorld<M> {
         Ok(())
     }
 
-    fn initial_integrate(&mut self) {
+    /// First half kick and drift (moving particles); returns whether any particle has moved more
+    /// than half the skin since the last neighbour build.
+    fn initial_integrate(&mut self) -> bool {
         let dt = self.params.dt;
         let dtf = 0.5 * dt;
         let dtfrotate = dtf / 0.4;
+        let trig = 0.25 * self.params.skin * self.params.skin;
         let p = &mut self.state.p;
-        for i in 0..p.x.len() {
-            if p.state[i] != State::Moving {
+        let xr = &self.state.x_ref;
+        if xr.len() != p.x.len() {
+            return true;
+        }
+        let mut maxd: f64 = 0.0;
+        let it = p
+            .x
+            .iter_mut()
+            .zip(p.v.iter_mut())
+            .zip(p.omega.iter_mut())
+            .zip(p.f.iter().zip(p.torque.iter()))
+            .zip(p.mass.iter().zip(p.radius.iter()))
+            .zip(p.state.iter().zip(xr.iter()));
+        for (((((x, v), w), (f, t)), (&m, &r)), (st, x0)) in it {
+            if *st != State::Moving {
                 continue;
             }
-            let m = p.mass[i];
             let dtfm = dtf / m;
-            let f = p.f[i];
-            let v = &mut p.v[i];
             v[0] += dtfm * f[0];
             v[1] += dtfm * f[1];
             v[2] += dtfm * f[2];
-            let x = &mut p.x[i];
             x[0] += dt * v[0];
             x[1] += dt * v[1];
             x[2] += dt * v[2];
-            let r = p.radius[i];
             let dtirotate = dtfrotate / (r * r * m);
-            let t = p.torque[i];
-            let w = &mut p.omega[i];
             w[0] += dtirotate * t[0];
             w[1] += dtirotate * t[1];
             w[2] += dtirotate * t[2];
+            let d = (x[0] - x0[0]) * (x[0] - x0[0]) + (x[1] - x0[1]) * (x[1] - x0[1]) + (x[2] - x0[2]) * (x[2] - x0[2]);
+            maxd = maxd.max(d);
         }
+        maxd > trig
     }
 
     fn final_integrate(&mut self) -> Result<(), DemError> {
         let dt = self.params.dt;
         let dtf = 0.5 * dt;
         let dtfrotate = dtf / 0.4;
-        let bx = self.params.bx;
-        let margin = self.params.escape_margin;
         let p = &mut self.state.p;
         let mut acc = 0.0;
-        let mut outside = false;
-        for i in 0..p.x.len() {
-            if p.state[i] != State::Moving {
+        let it = p
+            .v
+            .iter_mut()
+            .zip(p.omega.iter_mut())
+            .zip(p.f.iter().zip(p.torque.iter()))
+            .zip(p.mass.iter().zip(p.radius.iter()))
+            .zip(p.state.iter());
+        for ((((v, w), (f, t)), (&m, &r)), st) in it {
+            if *st != State::Moving {
                 continue;
             }
-            let m = p.mass[i];
             let dtfm = dtf / m;
-            let f = p.f[i];
-            let v = &mut p.v[i];
             v[0] += dtfm * f[0];
             v[1] += dtfm * f[1];
             v[2] += dtfm * f[2];
-            let r = p.radius[i];
             let dtirotate = dtfrotate / (r * r * m);
-            let t = p.torque[i];
-            let w = &mut p.omega[i];
             w[0] += dtirotate * t[0];
             w[1] += dtirotate * t[1];
             w[2] += dtirotate * t[2];
-            let x = p.x[i];
-            acc += (x[0] + x[1] + x[2]) + (v[0] + v[1] + v[2]) + (w[0] + w[1] + w[2]);
-            for a in 0..3 {
-                if !bx.periodic[a] && (x[a] < bx.lo[a] - margin || x[a] > bx.hi[a] + margin) {
-                    outside = true;
-                }
-            }
+            // x and ω can only turn non-finite through v or T, which turn v non-finite first
+            acc += v[0] + v[1] + v[2];
         }
-        if acc.is_finite() && !outside {
+        if acc.is_finite() {
             return Ok(());
         }
         Err(self.diagnose_state())
@@ -320,6 +333,22 @@ impl<M: ContactModel> DemWorld<M> {
         }
     }
 
+    /// Escape check, done at every neighbour build (a particle moves less than half the skin
+    /// between builds, so an escape is caught within that distance) and at setup.
+    pub fn check_inside(&self) -> Result<(), DemError> {
+        let bx = self.params.bx;
+        let m = self.params.escape_margin;
+        let p = &self.state.p;
+        let out = p.x.iter().zip(p.state.iter()).any(|(x, s)| {
+            s.is_moving() && (0..3).any(|a| !bx.periodic[a] && (x[a] < bx.lo[a] - m || x[a] > bx.hi[a] + m))
+        });
+        if out {
+            Err(self.diagnose_state())
+        } else {
+            Ok(())
+        }
+    }
+
     fn check_overlap(&self) -> Result<(), DemError> {
         let lim = self.params.max_overlap_fraction;
         if self.state.last.max_overlap_ratio <= lim {
@@ -364,26 +393,6 @@ impl<M: ContactModel> DemWorld<M> {
             p.x[i][1] - (p.x[j][1] - s[1]),
             p.x[i][2] - (p.x[j][2] - s[2]),
         ]
-    }
-
-    fn needs_rebuild(&self) -> bool {
-        let trig = 0.25 * self.params.skin * self.params.skin;
-        let p = &self.state.p;
-        let xr = &self.state.x_ref;
-        if xr.len() != p.len() {
-            return true;
-        }
-        for i in 0..p.len() {
-            let a = p.x[i];
-            let b = xr[i];
-            let d = (a[0] - b[0]) * (a[0] - b[0])
-                + (a[1] - b[1]) * (a[1] - b[1])
-                + (a[2] - b[2]) * (a[2] - b[2]);
-            if d > trig {
-                return true;
-            }
-        }
-        false
     }
 
     /// Wrap periodic coordinates, optionally reorder spatially, rebuild the list and carry the
@@ -446,94 +455,152 @@ impl<M: ContactModel> DemWorld<M> {
             nl.transfer_history(&self.state.nl, perm.as_deref());
         }
         self.state.nl = nl;
+        // walls that can be reached before the next build
+        let skin = self.params.skin;
+        let nw = self.params.walls.len();
+        let mut pairs = Vec::new();
+        let mut boffs = vec![0u32];
+        for i in 0..p.len() {
+            if i > 0 && i % BLOCK == 0 {
+                boffs.push(pairs.len() as u32);
+            }
+            for (w, wall) in self.params.walls.iter().enumerate() {
+                if p.state[i].is_moving() && wall.distance(p.x[i]) < p.radius[i] + skin {
+                    pairs.push((i as u32, w as u8));
+                } else {
+                    self.state.wall_shear[i * nw + w] = [0.0; 3];
+                }
+            }
+        }
+        boffs.push(pairs.len() as u32);
+        self.state.wall_pairs = pairs;
+        self.state.wall_block_offs = boffs;
         self.state.x_ref = p.x.clone();
         self.state.pair_force.resize(self.state.nl.len(), [0.0; 6]);
+        self.state.touch.clear();
+        self.state.touch.resize(self.state.nl.len(), 0);
         self.state.rebuilds += 1;
     }
 
     /// Evaluate all forces and torques at the current positions and velocities.
+    ///
+    /// Pass 1 (entry blocks = the rows of a fixed block of particles): every pair (i, j > i) of the
+    /// flat half list; the force on i is summed into i (its row belongs to the block), the force on
+    /// j stays in the entry's buffer. Pass 2 (same particle blocks): the incoming entries of the
+    /// block's particles (transposed list, ordered by j), the nearby walls, then F_ext + m g and
+    /// T = −R Σ tor. Blocks never depend on the thread count, so neither does any sum's order.
     pub fn compute_forces(&mut self, update: bool) {
         let dt = self.params.dt;
         let n = self.state.p.len();
         let st = &mut self.state;
-        let p = &st.p;
         let nl = &mut st.nl;
-        st.pair_force.resize(nl.len(), [0.0; 6]);
+        let ne = nl.j.len();
+        st.pair_force.resize(ne, [0.0; 6]);
+        st.touch.resize(ne, 0);
         let model = &self.model;
-
-        // --- 1. pair loop: one force per entry, in fixed row blocks -------------------------
         let nblocks = n.div_ceil(BLOCK);
-        let mut jobs: Vec<(usize, &mut [V3], &mut [[f64; 6]])> = Vec::with_capacity(nblocks);
+        for f in st.p.f.iter_mut() {
+            *f = [0.0; 3];
+        }
+        for t in st.p.torque.iter_mut() {
+            *t = [0.0; 3];
+        }
+
+        // --- pass 1 ---------------------------------------------------------------------------
+        type Job<'a> = (usize, &'a mut [V3], &'a mut [[f64; 6]], &'a mut [u8], &'a mut [V3], &'a mut [V3]);
+        let mut jobs: Vec<Job> = Vec::with_capacity(nblocks);
         {
             let mut shear_rest: &mut [V3] = &mut nl.shear;
             let mut pf_rest: &mut [[f64; 6]] = &mut st.pair_force;
+            let mut touch_rest: &mut [u8] = &mut st.touch;
+            let mut f_rest: &mut [V3] = &mut st.p.f;
+            let mut t_rest: &mut [V3] = &mut st.p.torque;
             for b in 0..nblocks {
                 let e0 = nl.offs[b * BLOCK] as usize;
                 let e1 = nl.offs[((b + 1) * BLOCK).min(n)] as usize;
+                let rows = BLOCK.min(n - b * BLOCK);
                 let (s, sr) = std::mem::take(&mut shear_rest).split_at_mut(e1 - e0);
                 let (f, fr) = std::mem::take(&mut pf_rest).split_at_mut(e1 - e0);
+                let (t, tr) = std::mem::take(&mut touch_rest).split_at_mut(e1 - e0);
+                let (fo, fo_r) = std::mem::take(&mut f_rest).split_at_mut(rows);
+                let (to, to_r) = std::mem::take(&mut t_rest).split_at_mut(rows);
                 shear_rest = sr;
                 pf_rest = fr;
-                jobs.push((b, s, f));
+                touch_rest = tr;
+                f_rest = fo_r;
+                t_rest = to_r;
+                jobs.push((b, s, f, t, fo, to));
             }
         }
+        let (px, pv, pw, prad, pmass, pstate) = (&st.p.x, &st.p.v, &st.p.omega, &st.p.radius, &st.p.mass, &st.p.state);
         let offs = &nl.offs;
+        let eis = &nl.i;
         let js = &nl.j;
         let codes = &nl.code;
         let shifts = &nl.shifts;
-        let block_job = |(b, shear, pf): (usize, &mut [V3], &mut [[f64; 6]])| -> (u64, f64) {
+        let block_job = |(b, shear, pf, touch, fo, to): Job| -> (u64, f64) {
             let mut contacts = 0u64;
             let mut maxov = 0.0f64;
-            let base = offs[b * BLOCK] as usize;
-            for i in b * BLOCK..((b + 1) * BLOCK).min(n) {
-                let xi = p.x[i];
-                let ri = p.radius[i];
-                let mi = p.mass[i];
-                let mov_i = p.state[i].is_moving();
-                for k in offs[i] as usize..offs[i + 1] as usize {
-                    let kk = k - base;
-                    let j = js[k] as usize;
-                    let s = shifts[codes[k] as usize];
-                    let xj = p.x[j];
-                    let del = [
-                        xi[0] - (xj[0] - s[0]),
-                        xi[1] - (xj[1] - s[1]),
-                        xi[2] - (xj[2] - s[2]),
-                    ];
-                    let rsq = del[0] * del[0] + del[1] * del[1] + del[2] * del[2];
-                    let rj = p.radius[j];
-                    let radsum = ri + rj;
-                    if rsq >= radsum * radsum {
-                        shear[kk] = [0.0; 3];
-                        pf[kk] = [0.0; 6];
-                        continue;
-                    }
-                    let mj = p.mass[j];
-                    let meff = if !mov_i {
-                        mj
-                    } else if !p.state[j].is_moving() {
-                        mi
-                    } else {
-                        mi * mj / (mi + mj)
-                    };
-                    let vi = p.v[i];
-                    let vj = p.v[j];
-                    let kin = Kin {
-                        del,
-                        rsq,
-                        radi: ri,
-                        radj: rj,
-                        vr: [vi[0] - vj[0], vi[1] - vj[1], vi[2] - vj[2]],
-                        wi: p.omega[i],
-                        wj: p.omega[j],
-                        meff,
-                    };
-                    let cf: ContactForce = model.force(&kin, &mut shear[kk], dt, update);
-                    pf[kk] = [cf.f[0], cf.f[1], cf.f[2], cf.tor[0], cf.tor[1], cf.tor[2]];
-                    contacts += 1;
-                    let ov = (radsum - rsq.sqrt()) / (2.0 * ri.min(rj));
-                    maxov = maxov.max(ov);
+            let e0 = offs[b * BLOCK] as usize;
+            let e1 = e0 + shear.len();
+            let i0 = b * BLOCK;
+            let entries = eis[e0..e1]
+                .iter()
+                .zip(js[e0..e1].iter())
+                .zip(codes[e0..e1].iter())
+                .zip(shear.iter_mut())
+                .zip(pf.iter_mut().zip(touch.iter_mut()));
+            for ((((&ii, &jj), &code), sh), (pfk, tk)) in entries {
+                let i = ii as usize;
+                let j = jj as usize;
+                let s = shifts[code as usize];
+                let xi = px[i];
+                let xj = px[j];
+                let del = [xi[0] - (xj[0] - s[0]), xi[1] - (xj[1] - s[1]), xi[2] - (xj[2] - s[2])];
+                let rsq = del[0] * del[0] + del[1] * del[1] + del[2] * del[2];
+                let ri = prad[i];
+                let rj = prad[j];
+                let radsum = ri + rj;
+                if rsq >= radsum * radsum {
+                    *tk = 0;
+                    *sh = [0.0; 3];
+                    continue;
                 }
+                let mi = pmass[i];
+                let mj = pmass[j];
+                let meff = if !pstate[i].is_moving() {
+                    mj
+                } else if !pstate[j].is_moving() {
+                    mi
+                } else {
+                    mi * mj / (mi + mj)
+                };
+                let vi = pv[i];
+                let vj = pv[j];
+                let kin = Kin {
+                    del,
+                    rsq,
+                    radi: ri,
+                    radj: rj,
+                    vr: [vi[0] - vj[0], vi[1] - vj[1], vi[2] - vj[2]],
+                    wi: pw[i],
+                    wj: pw[j],
+                    meff,
+                };
+                let cf: ContactForce = model.force(&kin, sh, dt, update);
+                *pfk = [cf.f[0], cf.f[1], cf.f[2], cf.tor[0], cf.tor[1], cf.tor[2]];
+                *tk = 1;
+                let f = &mut fo[i - i0];
+                f[0] += cf.f[0];
+                f[1] += cf.f[1];
+                f[2] += cf.f[2];
+                let t = &mut to[i - i0];
+                t[0] += cf.tor[0];
+                t[1] += cf.tor[1];
+                t[2] += cf.tor[2];
+                contacts += 1;
+                let ov = (radsum - rsq.sqrt()) / (2.0 * ri.min(rj));
+                maxov = maxov.max(ov);
             }
             (contacts, maxov)
         };
@@ -547,100 +614,23 @@ impl<M: ContactModel> DemWorld<M> {
             stats.max_overlap_ratio = stats.max_overlap_ratio.max(m);
         }
 
-        // --- 2. gather + walls + external + gravity, per particle --------------------------
+        // --- pass 2: incoming entries, walls, external force, gravity, torque -----------------
         let pf = &st.pair_force;
+        let touch = &st.touch;
         let nl = &st.nl;
         let walls = &self.params.walls;
-        let g = self.params.gravity;
-        let p = &mut st.p;
-        let wall_shear = &mut st.wall_shear;
-        let radius = &p.radius;
-        let mass = &p.mass;
-        let pstate = &p.state;
-        let x = &p.x;
-        let v = &p.v;
-        let omega = &p.omega;
-        let f_ext = &p.f_ext;
         let nw = walls.len();
-        let gather = |i: usize, f: &mut V3, t: &mut V3, wsh: &mut [V3]| -> (u64, f64) {
-            let mut fx = [0.0; 3];
-            let mut tr = [0.0; 3];
-            for e in &pf[nl.offs[i] as usize..nl.offs[i + 1] as usize] {
-                fx[0] += e[0];
-                fx[1] += e[1];
-                fx[2] += e[2];
-                tr[0] += e[3];
-                tr[1] += e[4];
-                tr[2] += e[5];
-            }
-            for &k in &nl.in_k[nl.in_offs[i] as usize..nl.in_offs[i + 1] as usize] {
-                let e = &pf[k as usize];
-                fx[0] -= e[0];
-                fx[1] -= e[1];
-                fx[2] -= e[2];
-                tr[0] += e[3];
-                tr[1] += e[4];
-                tr[2] += e[5];
-            }
-            let r = radius[i];
-            let mut tq = [-r * tr[0], -r * tr[1], -r * tr[2]];
-            let mut wc = 0u64;
-            let mut wov = 0.0f64;
-            if pstate[i].is_moving() {
-                for (w, wall) in walls.iter().enumerate() {
-                    let dist = wall.distance(x[i]);
-                    let sh = &mut wsh[w];
-                    if dist * dist > r * r {
-                        *sh = [0.0; 3];
-                        continue;
-                    }
-                    let del = [
-                        dist * wall.normal[0],
-                        dist * wall.normal[1],
-                        dist * wall.normal[2],
-                    ];
-                    let kin = Kin {
-                        del,
-                        rsq: del[0] * del[0] + del[1] * del[1] + del[2] * del[2],
-                        radi: r,
-                        radj: 0.0,
-                        vr: [
-                            v[i][0] - wall.velocity[0],
-                            v[i][1] - wall.velocity[1],
-                            v[i][2] - wall.velocity[2],
-                        ],
-                        wi: omega[i],
-                        wj: [0.0; 3],
-                        meff: mass[i],
-                    };
-                    let cf = model.force(&kin, sh, dt, update);
-                    fx[0] += cf.f[0];
-                    fx[1] += cf.f[1];
-                    fx[2] += cf.f[2];
-                    tq[0] -= r * cf.tor[0];
-                    tq[1] -= r * cf.tor[1];
-                    tq[2] -= r * cf.tor[2];
-                    wc += 1;
-                    wov = wov.max((r - dist) / (2.0 * r));
-                }
-                let m = mass[i];
-                fx[0] += f_ext[i][0] + m * g[0];
-                fx[1] += f_ext[i][1] + m * g[1];
-                fx[2] += f_ext[i][2] + m * g[2];
-            } else {
-                fx[0] += f_ext[i][0];
-                fx[1] += f_ext[i][1];
-                fx[2] += f_ext[i][2];
-            }
-            *f = fx;
-            *t = tq;
-            (wc, wov)
-        };
-        let mut gjobs: Vec<(usize, &mut [V3], &mut [V3], &mut [V3])> = Vec::with_capacity(nblocks);
+        let g = self.params.gravity;
+        let wall_pairs = &st.wall_pairs;
+        let wall_offs = &st.wall_block_offs;
+        let p = &mut st.p;
+        let (radius, mass, pstate, x, v, omega, f_ext) = (&p.radius, &p.mass, &p.state, &p.x, &p.v, &p.omega, &p.f_ext);
+        type GJob<'a> = (usize, &'a mut [V3], &'a mut [V3], &'a mut [V3]);
+        let mut gjobs: Vec<GJob> = Vec::with_capacity(nblocks);
         {
             let mut fr: &mut [V3] = &mut p.f;
             let mut tr: &mut [V3] = &mut p.torque;
-            let mut wr: &mut [V3] = wall_shear;
+            let mut wr: &mut [V3] = &mut st.wall_shear;
             for b in 0..nblocks {
                 let len = BLOCK.min(n - b * BLOCK);
                 let (a, r1) = std::mem::take(&mut fr).split_at_mut(len);
@@ -652,15 +642,78 @@ impl<M: ContactModel> DemWorld<M> {
                 gjobs.push((b, a, c, d));
             }
         }
-        let gather_block = |(b, f, t, ws): (usize, &mut [V3], &mut [V3], &mut [V3])| -> (u64, f64) {
-            let mut acc = (0u64, 0.0f64);
-            for li in 0..f.len() {
-                let i = b * BLOCK + li;
-                let (c, m) = gather(i, &mut f[li], &mut t[li], &mut ws[li * nw..(li + 1) * nw]);
-                acc.0 += c;
-                acc.1 = acc.1.max(m);
+        let gather_block = |(b, f, t, ws): GJob| -> (u64, f64) {
+            let i0 = b * BLOCK;
+            let q0 = nl.in_offs[i0] as usize;
+            let q1 = nl.in_offs[i0 + f.len()] as usize;
+            for (&k, &jj) in nl.in_k[q0..q1].iter().zip(nl.in_j[q0..q1].iter()) {
+                if touch[k as usize] == 0 {
+                    continue;
+                }
+                let e = &pf[k as usize];
+                let fj = &mut f[jj as usize - i0];
+                fj[0] -= e[0];
+                fj[1] -= e[1];
+                fj[2] -= e[2];
+                let tj = &mut t[jj as usize - i0];
+                tj[0] += e[3];
+                tj[1] += e[4];
+                tj[2] += e[5];
             }
-            acc
+            let mut wc = 0u64;
+            let mut wov = 0.0f64;
+            let (w0, w1) = if nw > 0 { (wall_offs[b] as usize, wall_offs[b + 1] as usize) } else { (0, 0) };
+            for &(ii, w) in &wall_pairs[w0..w1] {
+                let i = ii as usize;
+                let li = i - i0;
+                let wall = &walls[w as usize];
+                let r = radius[i];
+                let dist = wall.distance(x[i]);
+                let sh = &mut ws[li * nw + w as usize];
+                if dist * dist > r * r {
+                    *sh = [0.0; 3];
+                    continue;
+                }
+                let del = [dist * wall.normal[0], dist * wall.normal[1], dist * wall.normal[2]];
+                let kin = Kin {
+                    del,
+                    rsq: del[0] * del[0] + del[1] * del[1] + del[2] * del[2],
+                    radi: r,
+                    radj: 0.0,
+                    vr: [v[i][0] - wall.velocity[0], v[i][1] - wall.velocity[1], v[i][2] - wall.velocity[2]],
+                    wi: omega[i],
+                    wj: [0.0; 3],
+                    meff: mass[i],
+                };
+                let cf = model.force(&kin, sh, dt, update);
+                let fi = &mut f[li];
+                fi[0] += cf.f[0];
+                fi[1] += cf.f[1];
+                fi[2] += cf.f[2];
+                let ti = &mut t[li];
+                ti[0] += cf.tor[0];
+                ti[1] += cf.tor[1];
+                ti[2] += cf.tor[2];
+                wc += 1;
+                wov = wov.max((r - dist) / (2.0 * r));
+            }
+            for (li, (fi, ti)) in f.iter_mut().zip(t.iter_mut()).enumerate() {
+                let i = i0 + li;
+                let r = radius[i];
+                *ti = [-r * ti[0], -r * ti[1], -r * ti[2]];
+                let fe = f_ext[i];
+                if pstate[i].is_moving() {
+                    let m = mass[i];
+                    fi[0] += fe[0] + m * g[0];
+                    fi[1] += fe[1] + m * g[1];
+                    fi[2] += fe[2] + m * g[2];
+                } else {
+                    fi[0] += fe[0];
+                    fi[1] += fe[1];
+                    fi[2] += fe[2];
+                }
+            }
+            (wc, wov)
         };
         let wres: Vec<(u64, f64)> = match &self.pool {
             Some(pool) => pool.install(|| gjobs.into_par_iter().map(gather_block).collect()),
@@ -752,10 +805,10 @@ impl<M: ContactModel> DemWorld<M> {
         let nl = &self.state.nl;
         for i in 0..p.len() {
             for k in nl.row(i) {
-                let e = self.state.pair_force[k];
-                if e[0] == 0.0 && e[1] == 0.0 && e[2] == 0.0 {
+                if self.state.touch.get(k).copied().unwrap_or(0) == 0 {
                     continue;
                 }
+                let e = self.state.pair_force[k];
                 let j = nl.j[k] as usize;
                 let d = self.pair_del(i, j, nl.code[k]);
                 let r = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
@@ -808,7 +861,35 @@ fn spatial_order(x: &[V3], bx: &BoxDims, cell: f64) -> Vec<u32> {
         }
         (c[0] * nc[1] + c[1]) * nc[2] + c[2]
     };
-    let mut idx: Vec<u32> = (0..x.len() as u32).collect();
-    idx.sort_by_key(|&i| key(&x[i as usize]));
-    idx
+    let mut keyed: Vec<(usize, u32)> = x.iter().enumerate().map(|(i, p)| (key(p), i as u32)).collect();
+    keyed.sort_unstable();
+    keyed.into_iter().map(|(_, i)| i).collect()
+}
+
+impl DemState {
+    /// Heap bytes held by the state (capacity of every array), for the memory-per-particle figure.
+    pub fn memory_bytes(&self) -> usize {
+        use std::mem::size_of;
+        let p = &self.p;
+        let v3 = size_of::<V3>();
+        p.id.capacity() * 8
+            + (p.x.capacity() + p.v.capacity() + p.omega.capacity() + p.f.capacity() + p.torque.capacity() + p.f_ext.capacity()) * v3
+            + (p.radius.capacity() + p.mass.capacity()) * 8
+            + p.state.capacity() * size_of::<State>()
+            + p.image.capacity() * 12
+            + self.nl.offs.capacity() * 4
+            + self.nl.j.capacity() * 4
+            + self.nl.code.capacity()
+            + self.nl.shear.capacity() * v3
+            + self.nl.in_offs.capacity() * 4
+            + self.nl.in_k.capacity() * 4
+            + self.nl.in_j.capacity() * 4
+            + self.nl.i.capacity() * 4
+            + self.wall_shear.capacity() * v3
+            + self.x_ref.capacity() * v3
+            + self.pair_force.capacity() * 48
+            + self.touch.capacity()
+            + self.wall_pairs.capacity() * 8
+            + self.wall_block_offs.capacity() * 4
+    }
 }
