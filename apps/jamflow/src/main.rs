@@ -1,6 +1,7 @@
-//! The `jamflow` command line.
+//! The `jamflow` command line: `run`, `validate`, `bench`.
 
 mod cfd_cmd;
+mod dem_cmd;
 
 use std::path::PathBuf;
 
@@ -15,7 +16,30 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Cmd {
-    /// Validation suites (dem, cfd).
+    /// Run a case file.
+    Run {
+        /// The case file (TOML).
+        case: PathBuf,
+        /// Output folder (default: the case's output.dir, else out/<run.name>).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Continue from a checkpoint written by an earlier run of the same case.
+        #[arg(long)]
+        restart: Option<PathBuf>,
+        /// Threads (default: the case's run.threads; 0 = all cores).
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Stop (writing a checkpoint) when the simulated time reaches this value (s).
+        #[arg(long = "stop-at")]
+        stop_at: Option<f64>,
+        /// No progress bar.
+        #[arg(long)]
+        quiet: bool,
+        /// Only load and check the case, print the resolved set-up, write nothing.
+        #[arg(long)]
+        check: bool,
+    },
+    /// Validation suites: dem, cfd. Every check is reported, failures included.
     Validate {
         /// Suite name: dem | cfd
         suite: String,
@@ -26,47 +50,86 @@ enum Cmd {
         #[arg(long)]
         quick: bool,
     },
-    /// Benchmarks (dem, cfd).
+    /// Benchmarks: dem, cfd.
     Bench {
         /// dem | cfd
         target: String,
+        /// Print a JSON array, one object per system / grid.
         #[arg(long)]
         json: bool,
+        /// Folder with the anchor inputs (LAMMPS / OpenFOAM).
         #[arg(long, default_value = "../shared/anchors")]
         anchors: PathBuf,
+        /// CFD: run only this grid (e.g. 50x9x9).
         #[arg(long)]
         grid: Option<String>,
+        /// CFD: also run OpenFOAM's icoFoam on the same case and print the ratio.
         #[arg(long = "vs-openfoam")]
         vs_openfoam: bool,
+        /// DEM: also run LAMMPS (`lmp`) on the same systems and print the ratio.
+        #[arg(long = "vs-lammps")]
+        vs_lammps: bool,
+        /// Timed steps (DEM default 20000, CFD default 1000).
         #[arg(long)]
         steps: Option<usize>,
+        /// DEM: thread counts, comma separated (default 1).
+        #[arg(long, default_value = "1")]
+        threads: String,
+        /// DEM: systems to run, comma separated (default: all four anchor data files).
+        #[arg(long)]
+        systems: Option<String>,
     },
 }
 
-fn main() -> anyhow::Result<()> {
+fn main() {
+    let code = match real_main() {
+        Ok(c) => c,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            2
+        }
+    };
+    std::process::exit(code);
+}
+
+fn real_main() -> anyhow::Result<i32> {
     let cli = Cli::parse();
     match cli.cmd {
+        Cmd::Run { case, out, restart, threads, stop_at, quiet, check } => dem_cmd::run(&case, out, restart, threads, stop_at, quiet, check),
         Cmd::Validate { suite, json, quick } => {
             let checks = match suite.as_str() {
+                "dem" => dem_cmd::validate(quick),
                 "cfd" => cfd_cmd::validate(quick)?,
-                other => anyhow::bail!("unknown validation suite '{other}'"),
+                other => anyhow::bail!("unknown validation suite '{other}' (known: dem, cfd)"),
             };
             let ok = checks.iter().all(|c| c.pass);
             if json {
                 println!("{}", serde_json::to_string_pretty(&checks)?);
             } else {
                 for c in &checks {
-                    println!("{} {}: {} (expected {}, measured {}, tol {})", if c.pass { "PASS" } else { "FAIL" }, c.id, c.quantity, c.expected, c.measured, c.tolerance);
+                    println!(
+                        "{} {:<24} {}: expected {}, measured {}, tolerance {}{}",
+                        if c.pass { "PASS" } else { "FAIL" },
+                        c.id,
+                        c.quantity,
+                        c.expected,
+                        c.measured,
+                        c.tolerance,
+                        c.note.as_ref().map(|n| format!(" ({n})")).unwrap_or_default()
+                    );
                 }
+                let np = checks.iter().filter(|c| c.pass).count();
+                println!("{} passed, {} failed", np, checks.len() - np);
             }
-            if !ok {
-                std::process::exit(1);
-            }
+            Ok(if ok { 0 } else { 1 })
         }
-        Cmd::Bench { target, json, anchors, grid, vs_openfoam, steps } => match target.as_str() {
-            "cfd" => cfd_cmd::bench(&cfd_cmd::CfdBenchOptions { grid, vs_openfoam, json, anchors, steps })?,
-            other => anyhow::bail!("unknown benchmark '{other}'"),
+        Cmd::Bench { target, json, anchors, grid, vs_openfoam, vs_lammps, steps, threads, systems } => match target.as_str() {
+            "cfd" => {
+                cfd_cmd::bench(&cfd_cmd::CfdBenchOptions { grid, vs_openfoam, json, anchors, steps })?;
+                Ok(0)
+            }
+            "dem" => dem_cmd::bench(&anchors, steps.map(|s| s as u64), &threads, systems.as_deref(), vs_lammps, json),
+            other => anyhow::bail!("unknown benchmark '{other}' (known: dem, cfd)"),
         },
     }
-    Ok(())
 }

@@ -258,6 +258,9 @@ pub struct ParticleGroup {
     /// unless given.
     #[serde(default)]
     pub velocity: Option<V3>,
+    /// Random isotropic velocity fluctuation added to `velocity` (m/s, rms per component, seeded).
+    #[serde(default)]
+    pub velocity_rms: f64,
     /// Data file (relative to the case file), `lammps_data` only.
     #[serde(default)]
     pub file: Option<PathBuf>,
@@ -486,6 +489,10 @@ impl Checker<'_> {
         }
         if let Some(d) = g.diameter {
             self.positive(t, ix, "diameter", d)?;
+        }
+        self.non_negative(t, ix, "velocity_rms", g.velocity_rms)?;
+        if g.state != StateName::Moving && (g.velocity_rms > 0.0 || g.velocity.is_some_and(|v| v != [0.0; 3])) {
+            return Err(self.err(t, ix, "velocity", "fixed and held particles never move: give no velocity".into()));
         }
         match g.source {
             Source::Pack => {

@@ -1,0 +1,9 @@
+//! jamflow-sim: turns a case into a world and runs it — the run driver with frames, time series,
+//! checkpoints, progress, and the failure behaviour of the DEM foundation (a run that goes unstable
+//! stops with a diagnostic after writing a final frame and checkpoint; results are atomic).
+
+pub mod run;
+pub mod setup;
+
+pub use run::{run_case, RunOptions, RunOutcome};
+pub use setup::{build, AnyModel, Built};
