@@ -459,7 +459,9 @@ pub fn energy_conservation(n: usize, steps: u64) -> Check {
     let model = HookeHistory::new(5000.0, 1428.0, 0.0, 0.0, 0.0, Damping::Gamma);
     let m = Particles::sphere_mass(0.5e-3, RHO);
     let t0 = std::f64::consts::PI * (0.5 * m / 5000.0).sqrt();
-    let dt = t0 / 50.0;
+    // The velocity-Verlet energy error of one collision is O((ω0 Δt)²) with a random sign, so the
+    // error over many collisions grows like a random walk; t0/100 keeps 10^5 steps below 1e-4.
+    let dt = t0 / 100.0;
     let mut w = DemWorld::new(periodic_params(bx, dt), model, p, 1);
     w.setup().unwrap();
     let e = |w: &DemWorld<HookeHistory>| {
@@ -482,7 +484,7 @@ pub fn energy_conservation(n: usize, steps: u64) -> Check {
         1e-4,
     )
     .with_note(format!(
-        "dt = t0/50 = {dt:.3e} s, {} neighbour rebuilds",
+        "dt = t0/100 = {dt:.3e} s, {} neighbour rebuilds",
         w.state.rebuilds
     ))
 }
