@@ -544,6 +544,15 @@ impl<M: ContactModel> DemWorld<M> {
             let e0 = offs[b * BLOCK] as usize;
             let e1 = e0 + shear.len();
             let i0 = b * BLOCK;
+            let mut cur = usize::MAX;
+            let mut af = [0.0; 3];
+            let mut at = [0.0; 3];
+            let flush = |cur: usize, af: &[f64; 3], at: &[f64; 3], fo: &mut [V3], to: &mut [V3]| {
+                if cur != usize::MAX {
+                    fo[cur - i0] = *af;
+                    to[cur - i0] = *at;
+                }
+            };
             let entries = eis[e0..e1]
                 .iter()
                 .zip(js[e0..e1].iter())
@@ -590,18 +599,23 @@ impl<M: ContactModel> DemWorld<M> {
                 let cf: ContactForce = model.force(&kin, sh, dt, update);
                 *pfk = [cf.f[0], cf.f[1], cf.f[2], cf.tor[0], cf.tor[1], cf.tor[2]];
                 *tk = 1;
-                let f = &mut fo[i - i0];
-                f[0] += cf.f[0];
-                f[1] += cf.f[1];
-                f[2] += cf.f[2];
-                let t = &mut to[i - i0];
-                t[0] += cf.tor[0];
-                t[1] += cf.tor[1];
-                t[2] += cf.tor[2];
+                if i != cur {
+                    flush(cur, &af, &at, fo, to);
+                    cur = i;
+                    af = [0.0; 3];
+                    at = [0.0; 3];
+                }
+                af[0] += cf.f[0];
+                af[1] += cf.f[1];
+                af[2] += cf.f[2];
+                at[0] += cf.tor[0];
+                at[1] += cf.tor[1];
+                at[2] += cf.tor[2];
                 contacts += 1;
                 let ov = (radsum - rsq.sqrt()) / (2.0 * ri.min(rj));
                 maxov = maxov.max(ov);
             }
+            flush(cur, &af, &at, fo, to);
             (contacts, maxov)
         };
         let results: Vec<(u64, f64)> = match &self.pool {
@@ -646,20 +660,42 @@ impl<M: ContactModel> DemWorld<M> {
             let i0 = b * BLOCK;
             let q0 = nl.in_offs[i0] as usize;
             let q1 = nl.in_offs[i0 + f.len()] as usize;
+            // accumulate each particle's incoming forces in registers (entries are ordered by j)
+            let mut cur = usize::MAX;
+            let mut af = [0.0; 3];
+            let mut at = [0.0; 3];
+            let flush = |cur: usize, af: &[f64; 3], at: &[f64; 3], f: &mut [V3], t: &mut [V3]| {
+                if cur != usize::MAX {
+                    let fj = &mut f[cur - i0];
+                    fj[0] += af[0];
+                    fj[1] += af[1];
+                    fj[2] += af[2];
+                    let tj = &mut t[cur - i0];
+                    tj[0] += at[0];
+                    tj[1] += at[1];
+                    tj[2] += at[2];
+                }
+            };
             for (&k, &jj) in nl.in_k[q0..q1].iter().zip(nl.in_j[q0..q1].iter()) {
                 if touch[k as usize] == 0 {
                     continue;
                 }
+                let j = jj as usize;
+                if j != cur {
+                    flush(cur, &af, &at, f, t);
+                    cur = j;
+                    af = [0.0; 3];
+                    at = [0.0; 3];
+                }
                 let e = &pf[k as usize];
-                let fj = &mut f[jj as usize - i0];
-                fj[0] -= e[0];
-                fj[1] -= e[1];
-                fj[2] -= e[2];
-                let tj = &mut t[jj as usize - i0];
-                tj[0] += e[3];
-                tj[1] += e[4];
-                tj[2] += e[5];
+                af[0] -= e[0];
+                af[1] -= e[1];
+                af[2] -= e[2];
+                at[0] += e[3];
+                at[1] += e[4];
+                at[2] += e[5];
             }
+            flush(cur, &af, &at, f, t);
             let mut wc = 0u64;
             let mut wov = 0.0f64;
             let (w0, w1) = if nw > 0 { (wall_offs[b] as usize, wall_offs[b + 1] as usize) } else { (0, 0) };
