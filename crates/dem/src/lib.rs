@@ -1,1 +1,2 @@
 //! jamflow-dem
+pub mod packing;
