@@ -7,6 +7,7 @@ pub mod checkpoint;
 pub mod contact;
 pub mod lammps;
 pub mod neighbor;
+pub mod packing;
 pub mod particles;
 pub mod timestep;
 pub mod validate;
