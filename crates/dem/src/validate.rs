@@ -804,6 +804,7 @@ pub struct BenchResult {
     pub particle_steps_per_s: f64,
     pub seconds: f64,
     pub rebuilds: u64,
+    pub skin_m: f64,
     pub contacts_end: u64,
     pub bytes_per_particle: f64,
 }
@@ -815,9 +816,10 @@ pub fn bench_system(name: &str, data_text: &str, warm: u64, steps: u64, threads:
     let n = p.len();
     let mut params = lammps_params(&data, 2e-6);
     params.sort_every = 20;
-    if let Ok(sk) = std::env::var("JAMFLOW_SKIN") {
-        params.skin = sk.parse().map_err(|_| "bad JAMFLOW_SKIN")?;
-    }
+    // jamflow's default Verlet skin (0.1 d, as for a case without `contact.skin`); the LAMMPS
+    // anchor input uses 0.2 mm. The skin changes the cost, not the physics.
+    let dmin = 2.0 * p.radius.iter().cloned().fold(f64::INFINITY, f64::min);
+    params.skin = 0.1 * dmin;
     let mut w = DemWorld::new(params, HookeHistory::paper_table1(), p, threads);
     w.setup().map_err(|e| e.to_string())?;
     w.run(warm).map_err(|e| e.to_string())?;
@@ -833,6 +835,7 @@ pub fn bench_system(name: &str, data_text: &str, warm: u64, steps: u64, threads:
         particle_steps_per_s: n as f64 * steps as f64 / secs,
         seconds: secs,
         rebuilds: w.state.rebuilds - r0,
+        skin_m: w.params.skin,
         contacts_end: w.state.last.pair_contacts + w.state.last.wall_contacts,
         bytes_per_particle: w.state.memory_bytes() as f64 / n as f64,
     })

@@ -123,6 +123,8 @@ pub struct DemWorld<M: ContactModel> {
     pub model: M,
     pub state: DemState,
     pool: Option<rayon::ThreadPool>,
+    /// Per-block scratch lists of touching entries (kept between steps to avoid allocation).
+    scratch: Vec<Vec<u32>>,
 }
 
 impl<M: ContactModel> DemWorld<M> {
@@ -156,6 +158,7 @@ impl<M: ContactModel> DemWorld<M> {
             model,
             state,
             pool,
+            scratch: Vec::new(),
         }
     }
 
@@ -476,9 +479,11 @@ impl<M: ContactModel> DemWorld<M> {
         self.state.wall_pairs = pairs;
         self.state.wall_block_offs = boffs;
         self.state.x_ref = p.x.clone();
+        self.state.pair_force.clear();
         self.state.pair_force.resize(self.state.nl.len(), [0.0; 6]);
-        self.state.touch.clear();
-        self.state.touch.resize(self.state.nl.len(), 0);
+        // entries that carry history are marked touching, so that the next evaluation clears it
+        // if the pair separated during the drift that triggered this build
+        self.state.touch = self.state.nl.shear.iter().map(|s| (s[0] != 0.0 || s[1] != 0.0 || s[2] != 0.0) as u8).collect();
         self.state.rebuilds += 1;
     }
 
@@ -507,9 +512,11 @@ impl<M: ContactModel> DemWorld<M> {
         }
 
         // --- pass 1 ---------------------------------------------------------------------------
-        type Job<'a> = (usize, &'a mut [V3], &'a mut [[f64; 6]], &'a mut [u8], &'a mut [V3], &'a mut [V3]);
+        type Job<'a> = (usize, &'a mut [V3], &'a mut [[f64; 6]], &'a mut [u8], &'a mut [V3], &'a mut [V3], &'a mut Vec<u32>);
         let mut jobs: Vec<Job> = Vec::with_capacity(nblocks);
+        self.scratch.resize_with(nblocks, Vec::new);
         {
+            let mut scratch = self.scratch.iter_mut();
             let mut shear_rest: &mut [V3] = &mut nl.shear;
             let mut pf_rest: &mut [[f64; 6]] = &mut st.pair_force;
             let mut touch_rest: &mut [u8] = &mut st.touch;
@@ -529,21 +536,51 @@ impl<M: ContactModel> DemWorld<M> {
                 touch_rest = tr;
                 f_rest = fo_r;
                 t_rest = to_r;
-                jobs.push((b, s, f, t, fo, to));
+                jobs.push((b, s, f, t, fo, to, scratch.next().expect("one scratch list per block")));
             }
         }
-        let (px, pv, pw, prad, pmass, pstate) = (&st.p.x, &st.p.v, &st.p.omega, &st.p.radius, &st.p.mass, &st.p.state);
-        let offs = &nl.offs;
-        let eis = &nl.i;
-        let js = &nl.j;
-        let codes = &nl.code;
-        let shifts = &nl.shifts;
-        let block_job = |(b, shear, pf, touch, fo, to): Job| -> (u64, f64) {
-            let mut contacts = 0u64;
+        // plain slices (pointer + length in registers), not &Vec, so that the loops below do not
+        // reload vector headers after every store
+        let (px, pv, pw, prad, pmass, pstate): (&[V3], &[V3], &[V3], &[f64], &[f64], &[State]) = (&st.p.x, &st.p.v, &st.p.omega, &st.p.radius, &st.p.mass, &st.p.state);
+        let offs: &[u32] = &nl.offs;
+        let eis: &[u32] = &nl.i;
+        let js: &[u32] = &nl.j;
+        let codes: &[u8] = &nl.code;
+        let shifts: [V3; 27] = nl.shifts[..27].try_into().expect("27 image shifts");
+        let block_job = |(b, shear, pf, touch, fo, to, list): Job| -> (u64, f64) {
             let mut maxov = 0.0f64;
             let e0 = offs[b * BLOCK] as usize;
             let e1 = e0 + shear.len();
             let i0 = b * BLOCK;
+            // phase A: distance test of every entry, without data-dependent branches; the
+            // touching entries are collected in a compact list. Invariant: an entry that does not
+            // touch has zero history and a zero force buffer.
+            if list.len() < e1 - e0 {
+                list.resize(e1 - e0, 0);
+            }
+            let mut nt = 0usize;
+            for (kk, (((&ii, &jj), &code), tk)) in eis[e0..e1].iter().zip(js[e0..e1].iter()).zip(codes[e0..e1].iter()).zip(touch.iter_mut()).enumerate() {
+                let i = ii as usize;
+                let j = jj as usize;
+                let s = shifts[code as usize];
+                let xi = px[i];
+                let xj = px[j];
+                let d0 = xi[0] - (xj[0] - s[0]);
+                let d1 = xi[1] - (xj[1] - s[1]);
+                let d2 = xi[2] - (xj[2] - s[2]);
+                let rsq = d0 * d0 + d1 * d1 + d2 * d2;
+                let radsum = prad[i] + prad[j];
+                let t = rsq < radsum * radsum;
+                if *tk != 0 && !t {
+                    // contact opened: history is lost (LAMMPS)
+                    shear[kk] = [0.0; 3];
+                    pf[kk] = [0.0; 6];
+                }
+                *tk = t as u8;
+                list[nt] = kk as u32;
+                nt += t as usize;
+            }
+            // phase B: the contact law on touching entries only
             let mut cur = usize::MAX;
             let mut af = [0.0; 3];
             let mut at = [0.0; 3];
@@ -553,16 +590,12 @@ impl<M: ContactModel> DemWorld<M> {
                     to[cur - i0] = *at;
                 }
             };
-            let entries = eis[e0..e1]
-                .iter()
-                .zip(js[e0..e1].iter())
-                .zip(codes[e0..e1].iter())
-                .zip(shear.iter_mut())
-                .zip(pf.iter_mut().zip(touch.iter_mut()));
-            for ((((&ii, &jj), &code), sh), (pfk, tk)) in entries {
-                let i = ii as usize;
-                let j = jj as usize;
-                let s = shifts[code as usize];
+            for &kk in &list[..nt] {
+                let kk = kk as usize;
+                let k = kk + e0;
+                let i = eis[k] as usize;
+                let j = js[k] as usize;
+                let s = shifts[codes[k] as usize];
                 let xi = px[i];
                 let xj = px[j];
                 let del = [xi[0] - (xj[0] - s[0]), xi[1] - (xj[1] - s[1]), xi[2] - (xj[2] - s[2])];
@@ -570,11 +603,6 @@ impl<M: ContactModel> DemWorld<M> {
                 let ri = prad[i];
                 let rj = prad[j];
                 let radsum = ri + rj;
-                if rsq >= radsum * radsum {
-                    *tk = 0;
-                    *sh = [0.0; 3];
-                    continue;
-                }
                 let mi = pmass[i];
                 let mj = pmass[j];
                 let meff = if !pstate[i].is_moving() {
@@ -596,9 +624,8 @@ impl<M: ContactModel> DemWorld<M> {
                     wj: pw[j],
                     meff,
                 };
-                let cf: ContactForce = model.force(&kin, sh, dt, update);
-                *pfk = [cf.f[0], cf.f[1], cf.f[2], cf.tor[0], cf.tor[1], cf.tor[2]];
-                *tk = 1;
+                let cf: ContactForce = model.force(&kin, &mut shear[kk], dt, update);
+                pf[kk] = [cf.f[0], cf.f[1], cf.f[2], cf.tor[0], cf.tor[1], cf.tor[2]];
                 if i != cur {
                     flush(cur, &af, &at, fo, to);
                     cur = i;
@@ -611,12 +638,11 @@ impl<M: ContactModel> DemWorld<M> {
                 at[0] += cf.tor[0];
                 at[1] += cf.tor[1];
                 at[2] += cf.tor[2];
-                contacts += 1;
                 let ov = (radsum - rsq.sqrt()) / (2.0 * ri.min(rj));
                 maxov = maxov.max(ov);
             }
             flush(cur, &af, &at, fo, to);
-            (contacts, maxov)
+            (nt as u64, maxov)
         };
         let results: Vec<(u64, f64)> = match &self.pool {
             Some(pool) => pool.install(|| jobs.into_par_iter().map(block_job).collect()),
@@ -629,16 +655,16 @@ impl<M: ContactModel> DemWorld<M> {
         }
 
         // --- pass 2: incoming entries, walls, external force, gravity, torque -----------------
-        let pf = &st.pair_force;
-        let touch = &st.touch;
-        let nl = &st.nl;
-        let walls = &self.params.walls;
+        let pf: &[[f64; 6]] = &st.pair_force;
+        let in_offs: &[u32] = &st.nl.in_offs;
+        let in_k: &[u32] = &st.nl.in_k;
+        let walls: &[PlaneWall] = &self.params.walls;
         let nw = walls.len();
         let g = self.params.gravity;
-        let wall_pairs = &st.wall_pairs;
-        let wall_offs = &st.wall_block_offs;
+        let wall_pairs: &[(u32, u8)] = &st.wall_pairs;
+        let wall_offs: &[u32] = &st.wall_block_offs;
         let p = &mut st.p;
-        let (radius, mass, pstate, x, v, omega, f_ext) = (&p.radius, &p.mass, &p.state, &p.x, &p.v, &p.omega, &p.f_ext);
+        let (radius, mass, pstate, x, v, omega, f_ext): (&[f64], &[f64], &[State], &[V3], &[V3], &[V3], &[V3]) = (&p.radius, &p.mass, &p.state, &p.x, &p.v, &p.omega, &p.f_ext);
         type GJob<'a> = (usize, &'a mut [V3], &'a mut [V3], &'a mut [V3]);
         let mut gjobs: Vec<GJob> = Vec::with_capacity(nblocks);
         {
@@ -658,44 +684,30 @@ impl<M: ContactModel> DemWorld<M> {
         }
         let gather_block = |(b, f, t, ws): GJob| -> (u64, f64) {
             let i0 = b * BLOCK;
-            let q0 = nl.in_offs[i0] as usize;
-            let q1 = nl.in_offs[i0 + f.len()] as usize;
-            // accumulate each particle's incoming forces in registers (entries are ordered by j)
-            let mut cur = usize::MAX;
-            let mut af = [0.0; 3];
-            let mut at = [0.0; 3];
-            let flush = |cur: usize, af: &[f64; 3], at: &[f64; 3], f: &mut [V3], t: &mut [V3]| {
-                if cur != usize::MAX {
-                    let fj = &mut f[cur - i0];
-                    fj[0] += af[0];
-                    fj[1] += af[1];
-                    fj[2] += af[2];
-                    let tj = &mut t[cur - i0];
-                    tj[0] += at[0];
-                    tj[1] += at[1];
-                    tj[2] += at[2];
+            // incoming entries of each particle, summed without branches (non-touching entries
+            // hold zero force buffers)
+            for (li, (fj, tj)) in f.iter_mut().zip(t.iter_mut()).enumerate() {
+                let j = i0 + li;
+                let q0 = in_offs[j] as usize;
+                let q1 = in_offs[j + 1] as usize;
+                let mut af = [0.0; 3];
+                let mut at = [0.0; 3];
+                for &k in &in_k[q0..q1] {
+                    let e = &pf[k as usize];
+                    af[0] -= e[0];
+                    af[1] -= e[1];
+                    af[2] -= e[2];
+                    at[0] += e[3];
+                    at[1] += e[4];
+                    at[2] += e[5];
                 }
-            };
-            for (&k, &jj) in nl.in_k[q0..q1].iter().zip(nl.in_j[q0..q1].iter()) {
-                if touch[k as usize] == 0 {
-                    continue;
-                }
-                let j = jj as usize;
-                if j != cur {
-                    flush(cur, &af, &at, f, t);
-                    cur = j;
-                    af = [0.0; 3];
-                    at = [0.0; 3];
-                }
-                let e = &pf[k as usize];
-                af[0] -= e[0];
-                af[1] -= e[1];
-                af[2] -= e[2];
-                at[0] += e[3];
-                at[1] += e[4];
-                at[2] += e[5];
+                fj[0] += af[0];
+                fj[1] += af[1];
+                fj[2] += af[2];
+                tj[0] += at[0];
+                tj[1] += at[1];
+                tj[2] += at[2];
             }
-            flush(cur, &af, &at, f, t);
             let mut wc = 0u64;
             let mut wov = 0.0f64;
             let (w0, w1) = if nw > 0 { (wall_offs[b] as usize, wall_offs[b + 1] as usize) } else { (0, 0) };
