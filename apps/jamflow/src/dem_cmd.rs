@@ -9,8 +9,17 @@ use jamflow_dem::packing::{pack, radii_for_fraction, PackingOptions, PackingRegi
 use jamflow_dem::validate;
 
 /// `jamflow run CASE`.
-pub fn run(case_path: &Path, out: Option<PathBuf>, restart: Option<PathBuf>, threads: Option<usize>, stop_at: Option<f64>, quiet: bool, check: bool) -> Result<i32> {
-    let text = std::fs::read_to_string(case_path).with_context(|| format!("{}: cannot read case file", case_path.display()))?;
+pub fn run(
+    case_path: &Path,
+    out: Option<PathBuf>,
+    restart: Option<PathBuf>,
+    threads: Option<usize>,
+    stop_at: Option<f64>,
+    quiet: bool,
+    check: bool,
+) -> Result<i32> {
+    let text = std::fs::read_to_string(case_path)
+        .with_context(|| format!("{}: cannot read case file", case_path.display()))?;
     let file = case_path.display().to_string();
     let case = jamflow_io::parse_case(&text, &file)?;
     let dir = case_path.parent().unwrap_or(Path::new("."));
@@ -28,20 +37,43 @@ pub fn run(case_path: &Path, out: Option<PathBuf>, restart: Option<PathBuf>, thr
         built.params.skin
     );
     for pk in &built.packings {
-        eprintln!("  packing group {}: {} spheres, phi {:.4} (target {:.4}), max overlap {:.2e} d, {}", pk.group, pk.particles, pk.achieved_phi, pk.target_phi, pk.max_overlap_over_d, pk.method);
+        eprintln!(
+            "  packing group {}: {} spheres, phi {:.4} (target {:.4}), max overlap {:.2e} d, {}",
+            pk.group,
+            pk.particles,
+            pk.achieved_phi,
+            pk.target_phi,
+            pk.max_overlap_over_d,
+            pk.method
+        );
     }
     if check {
         return Ok(0);
     }
-    let opts = jamflow_sim::RunOptions { out, restart, threads, stop_at, quiet };
+    let opts = jamflow_sim::RunOptions {
+        out,
+        restart,
+        threads,
+        stop_at,
+        quiet,
+    };
     let o = jamflow_sim::run_case(&case, case_path, &text, built, &opts)?;
     match &o.error {
         Some(e) => {
-            eprintln!("run failed: {e}\n(final frame, checkpoint and summary written to {})", o.out_dir.display());
+            eprintln!(
+                "run failed: {e}\n(final frame, checkpoint and summary written to {})",
+                o.out_dir.display()
+            );
             Ok(3)
         }
         None => {
-            eprintln!("{}: {} steps, t = {:.6} s; results in {}", o.status, o.steps, o.time, o.out_dir.display());
+            eprintln!(
+                "{}: {} steps, t = {:.6} s; results in {}",
+                o.status,
+                o.steps,
+                o.time,
+                o.out_dir.display()
+            );
             Ok(0)
         }
     }
@@ -52,10 +84,23 @@ pub fn packing_check(id: &str, phi: f64) -> Check {
     let region = PackingRegion::new([0.0; 3], [0.05, 0.0072, 0.0072], [true, false, false]);
     let radii = radii_for_fraction(&region, 1e-3, phi);
     let t = std::time::Instant::now();
-    match pack(&region, &radii, &[], &PackingOptions { seed: 42, ..Default::default() }) {
+    match pack(
+        &region,
+        &radii,
+        &[],
+        &PackingOptions {
+            seed: 42,
+            ..Default::default()
+        },
+    ) {
         Ok(p) => {
-            let inside = p.centres.iter().zip(&p.radii).all(|(c, r)| (1..3).all(|a| c[a] - r >= -1e-12 && c[a] + r <= 0.0072 + 1e-12));
-            let pass = (p.achieved_phi - phi).abs() <= 0.002 && p.max_overlap_over_d < 0.01 && inside;
+            let inside = p
+                .centres
+                .iter()
+                .zip(&p.radii)
+                .all(|(c, r)| (1..3).all(|a| c[a] - r >= -1e-12 && c[a] + r <= 0.0072 + 1e-12));
+            let pass =
+                (p.achieved_phi - phi).abs() <= 0.002 && p.max_overlap_over_d < 0.01 && inside;
             Check::boolean(
                 id,
                 &format!("solid fraction and max overlap/d of a seeded packing at phi0 = {phi} in the 50 x 7.2 x 7.2 mm duct"),
@@ -79,7 +124,11 @@ pub fn validate(quick: bool) -> Vec<Check> {
     c.extend(validate::v5());
     c.extend(validate::v6());
     c.extend(validate::lammps_trajectory());
-    let (e_steps, m_steps, wrap, det_steps) = if quick { (10_000, 5_000, 100_000, 1_000) } else { (100_000, 20_000, 1_000_000, 4_000) };
+    let (e_steps, m_steps, wrap, det_steps) = if quick {
+        (10_000, 5_000, 100_000, 1_000)
+    } else {
+        (100_000, 20_000, 1_000_000, 4_000)
+    };
     c.push(validate::energy_conservation(1000, e_steps));
     c.push(validate::momentum_conservation(1000, m_steps));
     c.push(validate::periodic_wrap(wrap));
@@ -91,7 +140,12 @@ pub fn validate(quick: bool) -> Vec<Check> {
     c
 }
 
-const SYSTEMS: [&str; 4] = ["phi030_N1485", "phi060_N2970", "phi030_N30000", "phi060_N30000"];
+const SYSTEMS: [&str; 4] = [
+    "phi030_N1485",
+    "phi060_N2970",
+    "phi030_N30000",
+    "phi060_N30000",
+];
 
 /// LAMMPS particle-steps/s on the same system: runs `lmp` in a scratch copy of the anchor input.
 fn lammps_rate(anchors: &Path, system: &str, steps: u64) -> Result<f64> {
@@ -102,13 +156,33 @@ fn lammps_rate(anchors: &Path, system: &str, steps: u64) -> Result<f64> {
     let out = Command::new("lmp")
         .current_dir(&tmp)
         .env("OMP_NUM_THREADS", "1")
-        .args(["-in", &input.canonicalize()?.display().to_string(), "-var", "data", &data.display().to_string(), "-var", "nsteps", &steps.to_string(), "-log", "none"])
+        .args([
+            "-in",
+            &input.canonicalize()?.display().to_string(),
+            "-var",
+            "data",
+            &data.display().to_string(),
+            "-var",
+            "nsteps",
+            &steps.to_string(),
+            "-log",
+            "none",
+        ])
         .output()
         .context("cannot run `lmp` (install LAMMPS: apt-get install lammps)")?;
     let _ = std::fs::remove_dir_all(&tmp);
     let text = String::from_utf8_lossy(&out.stdout);
     // last "Loop time of T on P procs for N steps with A atoms"
-    let line = text.lines().rev().find(|l| l.starts_with("Loop time of")).ok_or_else(|| anyhow::anyhow!("lmp printed no 'Loop time' line: {}", String::from_utf8_lossy(&out.stderr)))?;
+    let line = text
+        .lines()
+        .rev()
+        .find(|l| l.starts_with("Loop time of"))
+        .ok_or_else(|| {
+            anyhow::anyhow!(
+                "lmp printed no 'Loop time' line: {}",
+                String::from_utf8_lossy(&out.stderr)
+            )
+        })?;
     let tok: Vec<&str> = line.split_whitespace().collect();
     let t: f64 = tok[3].parse()?;
     let n: f64 = tok[8].parse()?;
@@ -117,9 +191,20 @@ fn lammps_rate(anchors: &Path, system: &str, steps: u64) -> Result<f64> {
 }
 
 /// `jamflow bench dem`.
-pub fn bench(anchors: &Path, steps: Option<u64>, threads: &str, systems: Option<&str>, vs_lammps: bool, json: bool) -> Result<i32> {
+pub fn bench(
+    anchors: &Path,
+    steps: Option<u64>,
+    threads: &str,
+    systems: Option<&str>,
+    vs_lammps: bool,
+    json: bool,
+) -> Result<i32> {
     let steps = steps.unwrap_or(20_000);
-    let thread_list: Vec<usize> = threads.split(',').map(|s| s.trim().parse::<usize>()).collect::<Result<_, _>>().context("--threads takes numbers, e.g. 1 or 1,2")?;
+    let thread_list: Vec<usize> = threads
+        .split(',')
+        .map(|s| s.trim().parse::<usize>())
+        .collect::<Result<_, _>>()
+        .context("--threads takes numbers, e.g. 1 or 1,2")?;
     let names: Vec<String> = match systems {
         Some(s) => s.split(',').map(|x| x.trim().to_string()).collect(),
         None => SYSTEMS.iter().map(|s| s.to_string()).collect(),
@@ -127,9 +212,11 @@ pub fn bench(anchors: &Path, steps: Option<u64>, threads: &str, systems: Option<
     let mut rows = Vec::new();
     for name in &names {
         let path = anchors.join(format!("data/{name}.data"));
-        let text = std::fs::read_to_string(&path).with_context(|| format!("cannot read {} (use --anchors DIR)", path.display()))?;
+        let text = std::fs::read_to_string(&path)
+            .with_context(|| format!("cannot read {} (use --anchors DIR)", path.display()))?;
         for &t in &thread_list {
-            let r = validate::bench_system(name, &text, 1000, steps, t).map_err(|e| anyhow::anyhow!("{name}: {e}"))?;
+            let r = validate::bench_system(name, &text, 1000, steps, t)
+                .map_err(|e| anyhow::anyhow!("{name}: {e}"))?;
             let mut v = serde_json::to_value(&r)?;
             if vs_lammps {
                 match lammps_rate(anchors, name, steps) {
@@ -141,9 +228,19 @@ pub fn bench(anchors: &Path, steps: Option<u64>, threads: &str, systems: Option<
                 }
             }
             if !json {
-                let extra = match (v.get("lammps_particle_steps_per_s"), v.get("ratio_vs_lammps")) {
-                    (Some(l), Some(q)) => format!("  LAMMPS {:.3e}  ratio {:.2}", l.as_f64().unwrap_or(0.0), q.as_f64().unwrap_or(0.0)),
-                    _ => v.get("lammps_error").map(|e| format!("  LAMMPS: {e}")).unwrap_or_default(),
+                let extra = match (
+                    v.get("lammps_particle_steps_per_s"),
+                    v.get("ratio_vs_lammps"),
+                ) {
+                    (Some(l), Some(q)) => format!(
+                        "  LAMMPS {:.3e}  ratio {:.2}",
+                        l.as_f64().unwrap_or(0.0),
+                        q.as_f64().unwrap_or(0.0)
+                    ),
+                    _ => v
+                        .get("lammps_error")
+                        .map(|e| format!("  LAMMPS: {e}"))
+                        .unwrap_or_default(),
                 };
                 println!(
                     "{:<14} {:>6} particles {:>6} steps {} thread(s): {:.3e} particle-steps/s, {:.0} B/particle{}",

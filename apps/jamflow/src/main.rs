@@ -8,7 +8,11 @@ use std::path::PathBuf;
 use clap::{Parser, Subcommand};
 
 #[derive(Parser)]
-#[command(name = "jamflow", version, about = "Coupled CFD-DEM solver for particle jamming studies")]
+#[command(
+    name = "jamflow",
+    version,
+    about = "Coupled CFD-DEM solver for particle jamming studies"
+)]
 struct Cli {
     #[command(subcommand)]
     cmd: Cmd,
@@ -95,7 +99,15 @@ fn main() {
 fn real_main() -> anyhow::Result<i32> {
     let cli = Cli::parse();
     match cli.cmd {
-        Cmd::Run { case, out, restart, threads, stop_at, quiet, check } => dem_cmd::run(&case, out, restart, threads, stop_at, quiet, check),
+        Cmd::Run {
+            case,
+            out,
+            restart,
+            threads,
+            stop_at,
+            quiet,
+            check,
+        } => dem_cmd::run(&case, out, restart, threads, stop_at, quiet, check),
         Cmd::Validate { suite, json, quick } => {
             let checks = match suite.as_str() {
                 "dem" => dem_cmd::validate(quick),
@@ -115,7 +127,10 @@ fn real_main() -> anyhow::Result<i32> {
                         c.expected,
                         c.measured,
                         c.tolerance,
-                        c.note.as_ref().map(|n| format!(" ({n})")).unwrap_or_default()
+                        c.note
+                            .as_ref()
+                            .map(|n| format!(" ({n})"))
+                            .unwrap_or_default()
                     );
                 }
                 let np = checks.iter().filter(|c| c.pass).count();
@@ -123,12 +138,35 @@ fn real_main() -> anyhow::Result<i32> {
             }
             Ok(if ok { 0 } else { 1 })
         }
-        Cmd::Bench { target, json, anchors, grid, vs_openfoam, vs_lammps, steps, threads, systems } => match target.as_str() {
+        Cmd::Bench {
+            target,
+            json,
+            anchors,
+            grid,
+            vs_openfoam,
+            vs_lammps,
+            steps,
+            threads,
+            systems,
+        } => match target.as_str() {
             "cfd" => {
-                cfd_cmd::bench(&cfd_cmd::CfdBenchOptions { grid, vs_openfoam, json, anchors, steps })?;
+                cfd_cmd::bench(&cfd_cmd::CfdBenchOptions {
+                    grid,
+                    vs_openfoam,
+                    json,
+                    anchors,
+                    steps,
+                })?;
                 Ok(0)
             }
-            "dem" => dem_cmd::bench(&anchors, steps.map(|s| s as u64), &threads, systems.as_deref(), vs_lammps, json),
+            "dem" => dem_cmd::bench(
+                &anchors,
+                steps.map(|s| s as u64),
+                &threads,
+                systems.as_deref(),
+                vs_lammps,
+                json,
+            ),
             other => anyhow::bail!("unknown benchmark '{other}' (known: dem, cfd)"),
         },
     }

@@ -58,10 +58,22 @@ fn unknown_key_is_rejected_naming_file_key_and_line_and_nothing_is_written() {
     let d = scratch("unknown");
     let case = write_case(&d, &SMALL.replace("seed = 3", "seed = 3\nsead = 4"));
     let out = d.join("out");
-    let o = jamflow().args(["run", case.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"]).output().unwrap();
+    let o = jamflow()
+        .args([
+            "run",
+            case.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--quiet",
+        ])
+        .output()
+        .unwrap();
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(!o.status.success());
-    assert!(err.contains("case.toml") && err.contains("sead") && err.contains("line"), "{err}");
+    assert!(
+        err.contains("case.toml") && err.contains("sead") && err.contains("line"),
+        "{err}"
+    );
     assert!(!out.exists(), "a rejected case must not write results");
 }
 
@@ -69,7 +81,16 @@ fn unknown_key_is_rejected_naming_file_key_and_line_and_nothing_is_written() {
 fn time_step_above_collision_limit_is_refused_naming_run_dt() {
     let d = scratch("dt");
     let case = write_case(&d, &SMALL.replace("dt = \"auto\"", "dt = 5.0e-6"));
-    let o = jamflow().args(["run", case.to_str().unwrap(), "--out", d.join("out").to_str().unwrap(), "--quiet"]).output().unwrap();
+    let o = jamflow()
+        .args([
+            "run",
+            case.to_str().unwrap(),
+            "--out",
+            d.join("out").to_str().unwrap(),
+            "--quiet",
+        ])
+        .output()
+        .unwrap();
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(!o.status.success());
     assert!(err.contains("run.dt") && err.contains("t_0"), "{err}");
@@ -110,15 +131,30 @@ frame_interval = 1.0e-5
 "#;
     let case = write_case(&d, text);
     let out = d.join("out");
-    let o = jamflow().args(["run", case.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"]).output().unwrap();
+    let o = jamflow()
+        .args([
+            "run",
+            case.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--quiet",
+        ])
+        .output()
+        .unwrap();
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(3), "{err}");
-    assert!(err.contains("overlap") && err.contains("particle") && err.contains("step"), "{err}");
+    assert!(
+        err.contains("overlap") && err.contains("particle") && err.contains("step"),
+        "{err}"
+    );
     let s = summary(&out);
     assert_eq!(s["status"], "failed");
     assert!(s["error"].as_str().unwrap().contains("overlap"));
     assert!(out.join("checkpoint.bin").exists());
-    assert!(out.join("frames/particles_000001.vtp").exists(), "earlier frames stay");
+    assert!(
+        out.join("frames/particles_000001.vtp").exists(),
+        "earlier frames stay"
+    );
     let pvd = std::fs::read_to_string(out.join("particles.pvd")).unwrap();
     assert!(pvd.matches("<DataSet").count() >= 2);
 }
@@ -134,17 +170,48 @@ fn restart_from_checkpoint_gives_the_same_final_state_as_an_uninterrupted_run() 
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     };
     let c = case.to_str().unwrap();
-    run(&["run", c, "--out", full.to_str().unwrap(), "--quiet", "--threads", "1"]);
-    run(&["run", c, "--out", part.to_str().unwrap(), "--quiet", "--threads", "1", "--stop-at", "0.002"]);
+    run(&[
+        "run",
+        c,
+        "--out",
+        full.to_str().unwrap(),
+        "--quiet",
+        "--threads",
+        "1",
+    ]);
+    run(&[
+        "run",
+        c,
+        "--out",
+        part.to_str().unwrap(),
+        "--quiet",
+        "--threads",
+        "1",
+        "--stop-at",
+        "0.002",
+    ]);
     assert_eq!(summary(&part)["status"], "stopped");
     let ck = part.join("checkpoint.bin");
-    run(&["run", c, "--out", part.to_str().unwrap(), "--quiet", "--threads", "1", "--restart", ck.to_str().unwrap()]);
+    run(&[
+        "run",
+        c,
+        "--out",
+        part.to_str().unwrap(),
+        "--quiet",
+        "--threads",
+        "1",
+        "--restart",
+        ck.to_str().unwrap(),
+    ]);
     let (a, b) = (summary(&full), summary(&part));
     assert_eq!(b["status"], "completed");
     assert_eq!(a["steps"], b["steps"]);
     assert_eq!(a["state_digest"], b["state_digest"]);
     // the time series of the resumed run equals the uninterrupted one row for row
-    assert_eq!(std::fs::read_to_string(full.join("timeseries.csv")).unwrap(), std::fs::read_to_string(part.join("timeseries.csv")).unwrap());
+    assert_eq!(
+        std::fs::read_to_string(full.join("timeseries.csv")).unwrap(),
+        std::fs::read_to_string(part.join("timeseries.csv")).unwrap()
+    );
 }
 
 #[test]
@@ -155,7 +222,18 @@ fn one_and_two_threads_give_bit_identical_results() {
     let mut digests = vec![];
     for (t, name) in [("1", "t1"), ("2", "t2"), ("1", "t1b")] {
         let out = d.join(name);
-        let o = jamflow().args(["run", c, "--out", out.to_str().unwrap(), "--quiet", "--threads", t]).output().unwrap();
+        let o = jamflow()
+            .args([
+                "run",
+                c,
+                "--out",
+                out.to_str().unwrap(),
+                "--quiet",
+                "--threads",
+                t,
+            ])
+            .output()
+            .unwrap();
         assert!(o.status.success());
         digests.push(summary(&out)["state_digest"].clone());
     }
@@ -166,8 +244,15 @@ fn one_and_two_threads_give_bit_identical_results() {
 #[test]
 fn bundled_default_case_loads_and_resolves() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
-    let o = jamflow().current_dir(&root).args(["run", "cases/dem_duct.toml", "--check"]).output().unwrap();
+    let o = jamflow()
+        .current_dir(&root)
+        .args(["run", "cases/dem_duct.toml", "--check"])
+        .output()
+        .unwrap();
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(o.status.success(), "{err}");
-    assert!(err.contains("1485 particles") && err.contains("dt = 1.8503e-6"), "{err}");
+    assert!(
+        err.contains("1485 particles") && err.contains("dt = 1.8503e-6"),
+        "{err}"
+    );
 }

@@ -23,10 +23,19 @@ fn main() {
         tf += a.elapsed().as_secs_f64();
     }
     let total = t0.elapsed().as_secs_f64();
-    println!("{sys}: compute_forces only: {:.1} ns/particle ({} entries/particle, {} contacts)", tf / (steps as f64 * n as f64) * 1e9, w.state.nl.len() as f64 / n as f64, w.state.last.pair_contacts);
+    println!(
+        "{sys}: compute_forces only: {:.1} ns/particle ({} entries/particle, {} contacts)",
+        tf / (steps as f64 * n as f64) * 1e9,
+        w.state.nl.len() as f64 / n as f64,
+        w.state.last.pair_contacts
+    );
     let t0 = Instant::now();
     w.run(steps).unwrap();
     let full = t0.elapsed().as_secs_f64();
-    println!("full step: {:.1} ns/particle; rebuilds {}", full / (steps as f64 * n as f64) * 1e9, w.state.rebuilds);
+    println!(
+        "full step: {:.1} ns/particle; rebuilds {}",
+        full / (steps as f64 * n as f64) * 1e9,
+        w.state.rebuilds
+    );
     let _ = total;
 }

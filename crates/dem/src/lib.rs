@@ -3,6 +3,9 @@
 //! history and Coulomb cap, flat walls, periodic axes, gravity, an external force slot for the fluid
 //! coupling, velocity Verlet with rotation, cell-list neighbour search with a Verlet skin, rayon.
 
+// Axis loops `for a in 0..3` index several arrays at once and read like the equations.
+#![allow(clippy::needless_range_loop)]
+
 pub mod checkpoint;
 pub mod contact;
 pub mod lammps;

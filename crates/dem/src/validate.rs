@@ -74,7 +74,7 @@ pub fn binary_collision<M: ContactModel>(
     // start a few steps before contact
     let gap = 3.5 * v * dt;
     let mut walls = vec![];
-    let rel_speed;
+    let rel_speed = v;
     match target {
         Target::Pair => {
             p.push(
@@ -95,7 +95,6 @@ pub fn binary_collision<M: ContactModel>(
                 RHO,
                 State::Moving,
             );
-            rel_speed = v;
         }
         Target::Wall => {
             p.push(
@@ -108,7 +107,6 @@ pub fn binary_collision<M: ContactModel>(
                 State::Moving,
             );
             walls.push(PlaneWall::axis(0, 0.0, false));
-            rel_speed = v;
         }
         Target::Fixed(df) => {
             let rf = 0.5 * df;
@@ -122,7 +120,6 @@ pub fn binary_collision<M: ContactModel>(
                 State::Moving,
             );
             p.push(1, [rf, 0.0, 0.0], [0.0; 3], [0.0; 3], rf, RHO, State::Fixed);
-            rel_speed = v;
         }
     }
     let mut params = open_params(dt, [-0.02; 3], [0.02; 3]);
@@ -810,7 +807,13 @@ pub struct BenchResult {
 }
 
 /// Run an anchor system (LAMMPS data file text) for `warm` + `steps` steps with the Table-1 law.
-pub fn bench_system(name: &str, data_text: &str, warm: u64, steps: u64, threads: usize) -> Result<BenchResult, String> {
+pub fn bench_system(
+    name: &str,
+    data_text: &str,
+    warm: u64,
+    steps: u64,
+    threads: usize,
+) -> Result<BenchResult, String> {
     let data = crate::lammps::parse_data(data_text).map_err(|e| e.to_string())?;
     let p = particles_from_data(&data, &[]);
     let n = p.len();

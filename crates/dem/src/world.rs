@@ -222,14 +222,13 @@ impl<M: ContactModel> DemWorld<M> {
             return true;
         }
         let mut maxd: f64 = 0.0;
-        let it = p
-            .x
-            .iter_mut()
-            .zip(p.v.iter_mut())
-            .zip(p.omega.iter_mut())
-            .zip(p.f.iter().zip(p.torque.iter()))
-            .zip(p.mass.iter().zip(p.radius.iter()))
-            .zip(p.state.iter().zip(xr.iter()));
+        let it =
+            p.x.iter_mut()
+                .zip(p.v.iter_mut())
+                .zip(p.omega.iter_mut())
+                .zip(p.f.iter().zip(p.torque.iter()))
+                .zip(p.mass.iter().zip(p.radius.iter()))
+                .zip(p.state.iter().zip(xr.iter()));
         for (((((x, v), w), (f, t)), (&m, &r)), (st, x0)) in it {
             if *st != State::Moving {
                 continue;
@@ -245,7 +244,9 @@ impl<M: ContactModel> DemWorld<M> {
             w[0] += dtirotate * t[0];
             w[1] += dtirotate * t[1];
             w[2] += dtirotate * t[2];
-            let d = (x[0] - x0[0]) * (x[0] - x0[0]) + (x[1] - x0[1]) * (x[1] - x0[1]) + (x[2] - x0[2]) * (x[2] - x0[2]);
+            let d = (x[0] - x0[0]) * (x[0] - x0[0])
+                + (x[1] - x0[1]) * (x[1] - x0[1])
+                + (x[2] - x0[2]) * (x[2] - x0[2]);
             maxd = maxd.max(d);
         }
         maxd > trig
@@ -257,13 +258,12 @@ impl<M: ContactModel> DemWorld<M> {
         let dtfrotate = dtf / 0.4;
         let p = &mut self.state.p;
         let mut acc = 0.0;
-        let it = p
-            .v
-            .iter_mut()
-            .zip(p.omega.iter_mut())
-            .zip(p.f.iter().zip(p.torque.iter()))
-            .zip(p.mass.iter().zip(p.radius.iter()))
-            .zip(p.state.iter());
+        let it =
+            p.v.iter_mut()
+                .zip(p.omega.iter_mut())
+                .zip(p.f.iter().zip(p.torque.iter()))
+                .zip(p.mass.iter().zip(p.radius.iter()))
+                .zip(p.state.iter());
         for ((((v, w), (f, t)), (&m, &r)), st) in it {
             if *st != State::Moving {
                 continue;
@@ -343,7 +343,8 @@ impl<M: ContactModel> DemWorld<M> {
         let m = self.params.escape_margin;
         let p = &self.state.p;
         let out = p.x.iter().zip(p.state.iter()).any(|(x, s)| {
-            s.is_moving() && (0..3).any(|a| !bx.periodic[a] && (x[a] < bx.lo[a] - m || x[a] > bx.hi[a] + m))
+            s.is_moving()
+                && (0..3).any(|a| !bx.periodic[a] && (x[a] < bx.lo[a] - m || x[a] > bx.hi[a] + m))
         });
         if out {
             Err(self.diagnose_state())
@@ -422,7 +423,8 @@ impl<M: ContactModel> DemWorld<M> {
             }
         }
         let mut perm: Option<Vec<u32>> = None;
-        if self.params.sort_every > 0 && self.state.rebuilds % self.params.sort_every == 0 {
+        if self.params.sort_every > 0 && self.state.rebuilds.is_multiple_of(self.params.sort_every)
+        {
             let pm = spatial_order(
                 &p.x,
                 &bx,
@@ -483,7 +485,13 @@ impl<M: ContactModel> DemWorld<M> {
         self.state.pair_force.resize(self.state.nl.len(), [0.0; 6]);
         // entries that carry history are marked touching, so that the next evaluation clears it
         // if the pair separated during the drift that triggered this build
-        self.state.touch = self.state.nl.shear.iter().map(|s| (s[0] != 0.0 || s[1] != 0.0 || s[2] != 0.0) as u8).collect();
+        self.state.touch = self
+            .state
+            .nl
+            .shear
+            .iter()
+            .map(|s| (s[0] != 0.0 || s[1] != 0.0 || s[2] != 0.0) as u8)
+            .collect();
         self.state.rebuilds += 1;
     }
 
@@ -512,7 +520,15 @@ impl<M: ContactModel> DemWorld<M> {
         }
 
         // --- pass 1 ---------------------------------------------------------------------------
-        type Job<'a> = (usize, &'a mut [V3], &'a mut [[f64; 6]], &'a mut [u8], &'a mut [V3], &'a mut [V3], &'a mut Vec<u32>);
+        type Job<'a> = (
+            usize,
+            &'a mut [V3],
+            &'a mut [[f64; 6]],
+            &'a mut [u8],
+            &'a mut [V3],
+            &'a mut [V3],
+            &'a mut Vec<u32>,
+        );
         let mut jobs: Vec<Job> = Vec::with_capacity(nblocks);
         self.scratch.resize_with(nblocks, Vec::new);
         {
@@ -536,12 +552,22 @@ impl<M: ContactModel> DemWorld<M> {
                 touch_rest = tr;
                 f_rest = fo_r;
                 t_rest = to_r;
-                jobs.push((b, s, f, t, fo, to, scratch.next().expect("one scratch list per block")));
+                jobs.push((
+                    b,
+                    s,
+                    f,
+                    t,
+                    fo,
+                    to,
+                    scratch.next().expect("one scratch list per block"),
+                ));
             }
         }
         // plain slices (pointer + length in registers), not &Vec, so that the loops below do not
         // reload vector headers after every store
-        let (px, pv, pw, prad, pmass, pstate): (&[V3], &[V3], &[V3], &[f64], &[f64], &[State]) = (&st.p.x, &st.p.v, &st.p.omega, &st.p.radius, &st.p.mass, &st.p.state);
+        let (px, pv, pw): (&[V3], &[V3], &[V3]) = (&st.p.x, &st.p.v, &st.p.omega);
+        let (prad, pmass, pstate): (&[f64], &[f64], &[State]) =
+            (&st.p.radius, &st.p.mass, &st.p.state);
         let offs: &[u32] = &nl.offs;
         let eis: &[u32] = &nl.i;
         let js: &[u32] = &nl.j;
@@ -559,7 +585,13 @@ impl<M: ContactModel> DemWorld<M> {
                 list.resize(e1 - e0, 0);
             }
             let mut nt = 0usize;
-            for (kk, (((&ii, &jj), &code), tk)) in eis[e0..e1].iter().zip(js[e0..e1].iter()).zip(codes[e0..e1].iter()).zip(touch.iter_mut()).enumerate() {
+            for (kk, (((&ii, &jj), &code), tk)) in eis[e0..e1]
+                .iter()
+                .zip(js[e0..e1].iter())
+                .zip(codes[e0..e1].iter())
+                .zip(touch.iter_mut())
+                .enumerate()
+            {
                 let i = ii as usize;
                 let j = jj as usize;
                 let s = shifts[code as usize];
@@ -598,7 +630,11 @@ impl<M: ContactModel> DemWorld<M> {
                 let s = shifts[codes[k] as usize];
                 let xi = px[i];
                 let xj = px[j];
-                let del = [xi[0] - (xj[0] - s[0]), xi[1] - (xj[1] - s[1]), xi[2] - (xj[2] - s[2])];
+                let del = [
+                    xi[0] - (xj[0] - s[0]),
+                    xi[1] - (xj[1] - s[1]),
+                    xi[2] - (xj[2] - s[2]),
+                ];
                 let rsq = del[0] * del[0] + del[1] * del[1] + del[2] * del[2];
                 let ri = prad[i];
                 let rj = prad[j];
@@ -664,7 +700,8 @@ impl<M: ContactModel> DemWorld<M> {
         let wall_pairs: &[(u32, u8)] = &st.wall_pairs;
         let wall_offs: &[u32] = &st.wall_block_offs;
         let p = &mut st.p;
-        let (radius, mass, pstate, x, v, omega, f_ext): (&[f64], &[f64], &[State], &[V3], &[V3], &[V3], &[V3]) = (&p.radius, &p.mass, &p.state, &p.x, &p.v, &p.omega, &p.f_ext);
+        let (radius, mass, pstate): (&[f64], &[f64], &[State]) = (&p.radius, &p.mass, &p.state);
+        let (x, v, omega, f_ext): (&[V3], &[V3], &[V3], &[V3]) = (&p.x, &p.v, &p.omega, &p.f_ext);
         type GJob<'a> = (usize, &'a mut [V3], &'a mut [V3], &'a mut [V3]);
         let mut gjobs: Vec<GJob> = Vec::with_capacity(nblocks);
         {
@@ -710,7 +747,11 @@ impl<M: ContactModel> DemWorld<M> {
             }
             let mut wc = 0u64;
             let mut wov = 0.0f64;
-            let (w0, w1) = if nw > 0 { (wall_offs[b] as usize, wall_offs[b + 1] as usize) } else { (0, 0) };
+            let (w0, w1) = if nw > 0 {
+                (wall_offs[b] as usize, wall_offs[b + 1] as usize)
+            } else {
+                (0, 0)
+            };
             for &(ii, w) in &wall_pairs[w0..w1] {
                 let i = ii as usize;
                 let li = i - i0;
@@ -722,13 +763,21 @@ impl<M: ContactModel> DemWorld<M> {
                     *sh = [0.0; 3];
                     continue;
                 }
-                let del = [dist * wall.normal[0], dist * wall.normal[1], dist * wall.normal[2]];
+                let del = [
+                    dist * wall.normal[0],
+                    dist * wall.normal[1],
+                    dist * wall.normal[2],
+                ];
                 let kin = Kin {
                     del,
                     rsq: del[0] * del[0] + del[1] * del[1] + del[2] * del[2],
                     radi: r,
                     radj: 0.0,
-                    vr: [v[i][0] - wall.velocity[0], v[i][1] - wall.velocity[1], v[i][2] - wall.velocity[2]],
+                    vr: [
+                        v[i][0] - wall.velocity[0],
+                        v[i][1] - wall.velocity[1],
+                        v[i][2] - wall.velocity[2],
+                    ],
                     wi: omega[i],
                     wj: [0.0; 3],
                     meff: mass[i],
@@ -909,7 +958,11 @@ fn spatial_order(x: &[V3], bx: &BoxDims, cell: f64) -> Vec<u32> {
         }
         (c[0] * nc[1] + c[1]) * nc[2] + c[2]
     };
-    let mut keyed: Vec<(usize, u32)> = x.iter().enumerate().map(|(i, p)| (key(p), i as u32)).collect();
+    let mut keyed: Vec<(usize, u32)> = x
+        .iter()
+        .enumerate()
+        .map(|(i, p)| (key(p), i as u32))
+        .collect();
     keyed.sort_unstable();
     keyed.into_iter().map(|(_, i)| i).collect()
 }
@@ -921,7 +974,13 @@ impl DemState {
         let p = &self.p;
         let v3 = size_of::<V3>();
         p.id.capacity() * 8
-            + (p.x.capacity() + p.v.capacity() + p.omega.capacity() + p.f.capacity() + p.torque.capacity() + p.f_ext.capacity()) * v3
+            + (p.x.capacity()
+                + p.v.capacity()
+                + p.omega.capacity()
+                + p.f.capacity()
+                + p.torque.capacity()
+                + p.f_ext.capacity())
+                * v3
             + (p.radius.capacity() + p.mass.capacity()) * 8
             + p.state.capacity() * size_of::<State>()
             + p.image.capacity() * 12

@@ -330,7 +330,10 @@ pub fn load_case(path: &Path) -> Result<Case, CaseError> {
 pub fn parse_case(text: &str, file: &str) -> Result<Case, CaseError> {
     let case: Case = toml::from_str(text).map_err(|e| CaseError::Parse {
         file: file.to_string(),
-        reason: e.to_string().trim_end().replace("TOML parse error", "parse error"),
+        reason: e
+            .to_string()
+            .trim_end()
+            .replace("TOML parse error", "parse error"),
     })?;
     let checker = Checker { text, file };
     checker.check(&case)?;
@@ -385,14 +388,31 @@ impl Checker<'_> {
         }
     }
 
-    fn positive(&self, table: &str, index: Option<usize>, key: &str, v: f64) -> Result<(), CaseError> {
+    fn positive(
+        &self,
+        table: &str,
+        index: Option<usize>,
+        key: &str,
+        v: f64,
+    ) -> Result<(), CaseError> {
         if !(v > 0.0 && v.is_finite()) {
-            return Err(self.err(table, index, key, format!("must be a positive number (got {v})")));
+            return Err(self.err(
+                table,
+                index,
+                key,
+                format!("must be a positive number (got {v})"),
+            ));
         }
         Ok(())
     }
 
-    fn non_negative(&self, table: &str, index: Option<usize>, key: &str, v: f64) -> Result<(), CaseError> {
+    fn non_negative(
+        &self,
+        table: &str,
+        index: Option<usize>,
+        key: &str,
+        v: f64,
+    ) -> Result<(), CaseError> {
         if !(v >= 0.0 && v.is_finite()) {
             return Err(self.err(table, index, key, format!("must be ≥ 0 (got {v})")));
         }
@@ -406,7 +426,12 @@ impl Checker<'_> {
             self.positive("run", None, "dt", dt)?;
         }
         if !(10..=100).contains(&c.run.collision_steps) {
-            return Err(self.err("run", None, "collision_steps", format!("must be in 10–100 (got {})", c.run.collision_steps)));
+            return Err(self.err(
+                "run",
+                None,
+                "collision_steps",
+                format!("must be in 10–100 (got {})", c.run.collision_steps),
+            ));
         }
         // domain
         for a in 0..3 {
@@ -415,7 +440,12 @@ impl Checker<'_> {
                     "domain",
                     None,
                     "hi",
-                    format!("must exceed `lo` on every axis (axis {}: {} ≤ {})", ["x", "y", "z"][a], c.domain.hi[a], c.domain.lo[a]),
+                    format!(
+                        "must exceed `lo` on every axis (axis {}: {} ≤ {})",
+                        ["x", "y", "z"][a],
+                        c.domain.hi[a],
+                        c.domain.lo[a]
+                    ),
                 ));
             }
         }
@@ -429,18 +459,35 @@ impl Checker<'_> {
                 self.non_negative("contact", None, "gamma_t", ct.gamma_t)?;
             }
             ContactModelName::Hertz => {
-                let e = ct.youngs_modulus.ok_or_else(|| self.err("contact", None, "youngs_modulus", "is required for model = \"hertz\"".into()))?;
+                let e = ct.youngs_modulus.ok_or_else(|| {
+                    self.err(
+                        "contact",
+                        None,
+                        "youngs_modulus",
+                        "is required for model = \"hertz\"".into(),
+                    )
+                })?;
                 self.positive("contact", None, "youngs_modulus", e)?;
                 if !(ct.poisson_ratio > -1.0 && ct.poisson_ratio < 0.5) {
-                    return Err(self.err("contact", None, "poisson_ratio", format!("must be in (-1, 0.5) (got {})", ct.poisson_ratio)));
+                    return Err(self.err(
+                        "contact",
+                        None,
+                        "poisson_ratio",
+                        format!("must be in (-1, 0.5) (got {})", ct.poisson_ratio),
+                    ));
                 }
             }
         }
         self.non_negative("contact", None, "mu", ct.mu)?;
-        if ct.damping == DampingMode::Restitution || ct.model == ContactModelName::Hertz {
-            if !(ct.restitution > 0.0 && ct.restitution <= 1.0) {
-                return Err(self.err("contact", None, "restitution", format!("must be in (0, 1] (got {})", ct.restitution)));
-            }
+        if (ct.damping == DampingMode::Restitution || ct.model == ContactModelName::Hertz)
+            && !(ct.restitution > 0.0 && ct.restitution <= 1.0)
+        {
+            return Err(self.err(
+                "contact",
+                None,
+                "restitution",
+                format!("must be in (0, 1] (got {})", ct.restitution),
+            ));
         }
         if let Some(s) = ct.skin {
             self.positive("contact", None, "skin", s)?;
@@ -453,7 +500,12 @@ impl Checker<'_> {
         for (i, w) in c.walls.iter().enumerate() {
             let n2 = w.normal.iter().map(|x| x * x).sum::<f64>();
             if !(n2 > 0.0) {
-                return Err(self.err("walls", Some(i), "normal", "must be a non-zero vector".into()));
+                return Err(self.err(
+                    "walls",
+                    Some(i),
+                    "normal",
+                    "must be a non-zero vector".into(),
+                ));
             }
         }
         // particles
@@ -469,8 +521,18 @@ impl Checker<'_> {
             self.check_group(c, i, g)?;
         }
         self.non_negative("output", None, "frame_interval", c.output.frame_interval)?;
-        self.non_negative("output", None, "timeseries_interval", c.output.timeseries_interval)?;
-        self.non_negative("output", None, "checkpoint_interval", c.output.checkpoint_interval)?;
+        self.non_negative(
+            "output",
+            None,
+            "timeseries_interval",
+            c.output.timeseries_interval,
+        )?;
+        self.non_negative(
+            "output",
+            None,
+            "checkpoint_interval",
+            c.output.checkpoint_interval,
+        )?;
         Ok(())
     }
 
@@ -479,7 +541,12 @@ impl Checker<'_> {
         let ix = Some(i);
         let forbid = |key: &str, present: bool| -> Result<(), CaseError> {
             if present {
-                Err(self.err(t, ix, key, format!("is not used by source = \"{}\"", source_name(g.source))))
+                Err(self.err(
+                    t,
+                    ix,
+                    key,
+                    format!("is not used by source = \"{}\"", source_name(g.source)),
+                ))
             } else {
                 Ok(())
             }
@@ -491,8 +558,15 @@ impl Checker<'_> {
             self.positive(t, ix, "diameter", d)?;
         }
         self.non_negative(t, ix, "velocity_rms", g.velocity_rms)?;
-        if g.state != StateName::Moving && (g.velocity_rms > 0.0 || g.velocity.is_some_and(|v| v != [0.0; 3])) {
-            return Err(self.err(t, ix, "velocity", "fixed and held particles never move: give no velocity".into()));
+        if g.state != StateName::Moving
+            && (g.velocity_rms > 0.0 || g.velocity.is_some_and(|v| v != [0.0; 3]))
+        {
+            return Err(self.err(
+                t,
+                ix,
+                "velocity",
+                "fixed and held particles never move: give no velocity".into(),
+            ));
         }
         match g.source {
             Source::Pack => {
@@ -502,21 +576,53 @@ impl Checker<'_> {
                 if g.density.is_none() {
                     return Err(self.err(t, ix, "density", "is required".into()));
                 }
-                let d = g.diameter.ok_or_else(|| self.err(t, ix, "diameter", "is required for source = \"pack\"".into()))?;
-                let phi = g.phi.ok_or_else(|| self.err(t, ix, "phi", "is required for source = \"pack\"".into()))?;
+                let d = g.diameter.ok_or_else(|| {
+                    self.err(
+                        t,
+                        ix,
+                        "diameter",
+                        "is required for source = \"pack\"".into(),
+                    )
+                })?;
+                let phi = g.phi.ok_or_else(|| {
+                    self.err(t, ix, "phi", "is required for source = \"pack\"".into())
+                })?;
                 if !(0.02..=0.62).contains(&phi) {
-                    return Err(self.err(t, ix, "phi", format!("must be in [0.02, 0.62] (got {phi})")));
+                    return Err(self.err(
+                        t,
+                        ix,
+                        "phi",
+                        format!("must be in [0.02, 0.62] (got {phi})"),
+                    ));
                 }
                 if let Some(r) = &g.region {
                     for a in 0..3 {
                         if !(r.hi[a] > r.lo[a]) {
-                            return Err(self.err(t, ix, "region", format!("hi must exceed lo on axis {}", ["x", "y", "z"][a])));
+                            return Err(self.err(
+                                t,
+                                ix,
+                                "region",
+                                format!("hi must exceed lo on axis {}", ["x", "y", "z"][a]),
+                            ));
                         }
                         if r.lo[a] < c.domain.lo[a] - 1e-12 || r.hi[a] > c.domain.hi[a] + 1e-12 {
-                            return Err(self.err(t, ix, "region", format!("lies outside the domain on axis {}", ["x", "y", "z"][a])));
+                            return Err(self.err(
+                                t,
+                                ix,
+                                "region",
+                                format!("lies outside the domain on axis {}", ["x", "y", "z"][a]),
+                            ));
                         }
                         if r.hi[a] - r.lo[a] < d && c.domain.boundary[a] != Boundary::Periodic {
-                            return Err(self.err(t, ix, "region", format!("is thinner than one diameter on axis {}", ["x", "y", "z"][a])));
+                            return Err(self.err(
+                                t,
+                                ix,
+                                "region",
+                                format!(
+                                    "is thinner than one diameter on axis {}",
+                                    ["x", "y", "z"][a]
+                                ),
+                            ));
                         }
                     }
                 }
@@ -528,21 +634,52 @@ impl Checker<'_> {
                 if g.density.is_none() {
                     return Err(self.err(t, ix, "density", "is required".into()));
                 }
-                let pos = g.positions.as_ref().ok_or_else(|| self.err(t, ix, "positions", "is required for source = \"list\"".into()))?;
+                let pos = g.positions.as_ref().ok_or_else(|| {
+                    self.err(
+                        t,
+                        ix,
+                        "positions",
+                        "is required for source = \"list\"".into(),
+                    )
+                })?;
                 let diams: Vec<f64> = match (&g.diameters, g.diameter) {
                     (Some(ds), None) => {
                         if ds.len() != pos.len() {
-                            return Err(self.err(t, ix, "diameters", format!("has {} entries but positions has {}", ds.len(), pos.len())));
+                            return Err(self.err(
+                                t,
+                                ix,
+                                "diameters",
+                                format!("has {} entries but positions has {}", ds.len(), pos.len()),
+                            ));
                         }
                         ds.clone()
                     }
                     (None, Some(d)) => vec![d; pos.len()],
-                    (Some(_), Some(_)) => return Err(self.err(t, ix, "diameters", "give either `diameter` or `diameters`, not both".into())),
-                    (None, None) => return Err(self.err(t, ix, "diameter", "is required (or `diameters`)".into())),
+                    (Some(_), Some(_)) => {
+                        return Err(self.err(
+                            t,
+                            ix,
+                            "diameters",
+                            "give either `diameter` or `diameters`, not both".into(),
+                        ))
+                    }
+                    (None, None) => {
+                        return Err(self.err(
+                            t,
+                            ix,
+                            "diameter",
+                            "is required (or `diameters`)".into(),
+                        ))
+                    }
                 };
                 for (k, (p, d)) in pos.iter().zip(&diams).enumerate() {
                     if !(*d > 0.0) {
-                        return Err(self.err(t, ix, "diameters", format!("entry {k} must be positive (got {d})")));
+                        return Err(self.err(
+                            t,
+                            ix,
+                            "diameters",
+                            format!("entry {k} must be positive (got {d})"),
+                        ));
                     }
                     if let Some(a) = outside(c, *p, 0.5 * d) {
                         return Err(self.err(
@@ -559,7 +696,12 @@ impl Checker<'_> {
                 forbid("region", g.region.is_some())?;
                 forbid("positions", g.positions.is_some())?;
                 if g.file.is_none() {
-                    return Err(self.err(t, ix, "file", "is required for source = \"lammps_data\"".into()));
+                    return Err(self.err(
+                        t,
+                        ix,
+                        "file",
+                        "is required for source = \"lammps_data\"".into(),
+                    ));
                 }
             }
         }
@@ -587,7 +729,10 @@ fn source_name(s: Source) -> &'static str {
 impl Case {
     /// Output folder: `output.dir`, else `out/<run.name>`.
     pub fn output_dir(&self) -> PathBuf {
-        self.output.dir.clone().unwrap_or_else(|| PathBuf::from("out").join(&self.run.name))
+        self.output
+            .dir
+            .clone()
+            .unwrap_or_else(|| PathBuf::from("out").join(&self.run.name))
     }
 }
 
@@ -628,14 +773,20 @@ phi = 0.3
     fn unknown_key_is_rejected_with_file_line_and_key() {
         let bad = GOOD.replace("kn = 5000.0", "kn = 5000.0\nkm = 3.0");
         let e = parse_case(&bad, "bad.toml").unwrap_err().to_string();
-        assert!(e.contains("bad.toml") && e.contains("km") && e.contains("line"), "{e}");
+        assert!(
+            e.contains("bad.toml") && e.contains("km") && e.contains("line"),
+            "{e}"
+        );
     }
 
     #[test]
     fn non_positive_stiffness_names_key_and_line() {
         let bad = GOOD.replace("kn = 5000.0", "kn = -5.0");
         let e = parse_case(&bad, "bad.toml").unwrap_err().to_string();
-        assert!(e.contains("contact.kn") && e.contains("line 13") && e.contains("positive"), "{e}");
+        assert!(
+            e.contains("contact.kn") && e.contains("line 13") && e.contains("positive"),
+            "{e}"
+        );
     }
 
     #[test]
@@ -652,14 +803,20 @@ phi = 0.3
             "source = \"list\"\nstate = \"fixed\"\ndensity = 2650.0\ndiameter = 1e-3\npositions = [[0.005, 0.0001, 0.003]]",
         );
         let e = parse_case(&bad, "bad.toml").unwrap_err().to_string();
-        assert!(e.contains("particles[0].positions") && e.contains("outside"), "{e}");
+        assert!(
+            e.contains("particles[0].positions") && e.contains("outside"),
+            "{e}"
+        );
     }
 
     #[test]
     fn collision_steps_out_of_range_is_rejected() {
         let bad = GOOD.replace("dt = \"auto\"", "dt = \"auto\"\ncollision_steps = 5");
         let e = parse_case(&bad, "bad.toml").unwrap_err().to_string();
-        assert!(e.contains("run.collision_steps") && e.contains("10–100"), "{e}");
+        assert!(
+            e.contains("run.collision_steps") && e.contains("10–100"),
+            "{e}"
+        );
     }
 
     #[test]

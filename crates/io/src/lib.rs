@@ -2,6 +2,9 @@
 //! line in every message) and result writers (VTK XML PolyData + ParaView `.pvd` series, CSV, JSON),
 //! all written atomically.
 
+// `!(x > 0.0)` is deliberate in the checks: it also rejects NaN.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 pub mod case;
 pub mod vtk;
 

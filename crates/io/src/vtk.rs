@@ -29,7 +29,10 @@ impl Array<'_> {
     fn write(&self, w: &mut impl Write) -> io::Result<()> {
         match self {
             Array::Scalar(n, v) => {
-                writeln!(w, "        <DataArray type=\"Float64\" Name=\"{n}\" format=\"ascii\">")?;
+                writeln!(
+                    w,
+                    "        <DataArray type=\"Float64\" Name=\"{n}\" format=\"ascii\">"
+                )?;
                 for x in v.iter() {
                     writeln!(w, "{x:e}")?;
                 }
@@ -41,7 +44,10 @@ impl Array<'_> {
                 }
             }
             Array::Int(n, v) => {
-                writeln!(w, "        <DataArray type=\"Int64\" Name=\"{n}\" format=\"ascii\">")?;
+                writeln!(
+                    w,
+                    "        <DataArray type=\"Int64\" Name=\"{n}\" format=\"ascii\">"
+                )?;
                 for x in v.iter() {
                     writeln!(w, "{x}")?;
                 }
@@ -53,15 +59,37 @@ impl Array<'_> {
 
 /// Write a PolyData file with one vertex per point and optional line cells (pairs of point
 /// indices) with their own cell arrays.
-pub fn write_polydata(path: &Path, points: &[[f64; 3]], point_data: &[Array], lines: &[(usize, usize)], line_data: &[Array]) -> io::Result<()> {
+pub fn write_polydata(
+    path: &Path,
+    points: &[[f64; 3]],
+    point_data: &[Array],
+    lines: &[(usize, usize)],
+    line_data: &[Array],
+) -> io::Result<()> {
     for a in point_data {
         if a.len() != points.len() {
-            return Err(io::Error::new(io::ErrorKind::InvalidInput, format!("point array {} has {} values for {} points", a.name(), a.len(), points.len())));
+            return Err(io::Error::new(
+                io::ErrorKind::InvalidInput,
+                format!(
+                    "point array {} has {} values for {} points",
+                    a.name(),
+                    a.len(),
+                    points.len()
+                ),
+            ));
         }
     }
     for a in line_data {
         if a.len() != lines.len() {
-            return Err(io::Error::new(io::ErrorKind::InvalidInput, format!("line array {} has {} values for {} lines", a.name(), a.len(), lines.len())));
+            return Err(io::Error::new(
+                io::ErrorKind::InvalidInput,
+                format!(
+                    "line array {} has {} values for {} lines",
+                    a.name(),
+                    a.len(),
+                    lines.len()
+                ),
+            ));
         }
     }
     let n = points.len();
@@ -93,11 +121,15 @@ pub fn write_polydata(path: &Path, points: &[[f64; 3]], point_data: &[Array], li
                 let padded_i: Vec<i64>;
                 let arr = match a {
                     Array::Scalar(nm, v) => {
-                        padded = std::iter::repeat_n(0.0, n).chain(v.iter().copied()).collect();
+                        padded = std::iter::repeat_n(0.0, n)
+                            .chain(v.iter().copied())
+                            .collect();
                         Array::Scalar(nm, &padded)
                     }
                     Array::Vector(nm, v) => {
-                        padded_v = std::iter::repeat_n([0.0; 3], n).chain(v.iter().copied()).collect();
+                        padded_v = std::iter::repeat_n([0.0; 3], n)
+                            .chain(v.iter().copied())
+                            .collect();
                         Array::Vector(nm, &padded_v)
                     }
                     Array::Int(nm, v) => {
@@ -110,12 +142,18 @@ pub fn write_polydata(path: &Path, points: &[[f64; 3]], point_data: &[Array], li
             writeln!(w, "      </CellData>")?;
         }
         writeln!(w, "      <Verts>")?;
-        writeln!(w, "        <DataArray type=\"Int64\" Name=\"connectivity\" format=\"ascii\">")?;
+        writeln!(
+            w,
+            "        <DataArray type=\"Int64\" Name=\"connectivity\" format=\"ascii\">"
+        )?;
         for i in 0..n {
             writeln!(w, "{i}")?;
         }
         writeln!(w, "        </DataArray>")?;
-        writeln!(w, "        <DataArray type=\"Int64\" Name=\"offsets\" format=\"ascii\">")?;
+        writeln!(
+            w,
+            "        <DataArray type=\"Int64\" Name=\"offsets\" format=\"ascii\">"
+        )?;
         for i in 0..n {
             writeln!(w, "{}", i + 1)?;
         }
@@ -123,12 +161,18 @@ pub fn write_polydata(path: &Path, points: &[[f64; 3]], point_data: &[Array], li
         writeln!(w, "      </Verts>")?;
         if !lines.is_empty() {
             writeln!(w, "      <Lines>")?;
-            writeln!(w, "        <DataArray type=\"Int64\" Name=\"connectivity\" format=\"ascii\">")?;
+            writeln!(
+                w,
+                "        <DataArray type=\"Int64\" Name=\"connectivity\" format=\"ascii\">"
+            )?;
             for (a, b) in lines {
                 writeln!(w, "{a} {b}")?;
             }
             writeln!(w, "        </DataArray>")?;
-            writeln!(w, "        <DataArray type=\"Int64\" Name=\"offsets\" format=\"ascii\">")?;
+            writeln!(
+                w,
+                "        <DataArray type=\"Int64\" Name=\"offsets\" format=\"ascii\">"
+            )?;
             for k in 0..lines.len() {
                 writeln!(w, "{}", 2 * (k + 1))?;
             }
@@ -156,10 +200,16 @@ impl PvdSeries {
     pub fn write(&self, path: &Path) -> io::Result<()> {
         atomic_write_with(path, |w| {
             writeln!(w, "<?xml version=\"1.0\"?>")?;
-            writeln!(w, "<VTKFile type=\"Collection\" version=\"0.1\" byte_order=\"LittleEndian\">")?;
+            writeln!(
+                w,
+                "<VTKFile type=\"Collection\" version=\"0.1\" byte_order=\"LittleEndian\">"
+            )?;
             writeln!(w, "  <Collection>")?;
             for (t, f) in &self.entries {
-                writeln!(w, "    <DataSet timestep=\"{t:e}\" group=\"\" part=\"0\" file=\"{f}\"/>")?;
+                writeln!(
+                    w,
+                    "    <DataSet timestep=\"{t:e}\" group=\"\" part=\"0\" file=\"{f}\"/>"
+                )?;
             }
             writeln!(w, "  </Collection>")?;
             writeln!(w, "</VTKFile>")
@@ -181,15 +231,30 @@ mod tests {
         let dir = std::env::temp_dir().join(format!("jamflow-vtk-{}", std::process::id()));
         let p = dir.join("a.vtp");
         let pts = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0]];
-        write_polydata(&p, &pts, &[Array::Scalar("radius", &[0.5, 0.5]), Array::Vector("v", &[[1.0, 0.0, 0.0]; 2])], &[(0, 1)], &[Array::Scalar("force", &[2.0])]).unwrap();
+        write_polydata(
+            &p,
+            &pts,
+            &[
+                Array::Scalar("radius", &[0.5, 0.5]),
+                Array::Vector("v", &[[1.0, 0.0, 0.0]; 2]),
+            ],
+            &[(0, 1)],
+            &[Array::Scalar("force", &[2.0])],
+        )
+        .unwrap();
         let t = std::fs::read_to_string(&p).unwrap();
         assert!(t.contains("NumberOfPoints=\"2\"") && t.contains("NumberOfLines=\"1\""));
-        assert_eq!(t.matches("<DataArray").count(), t.matches("</DataArray>").count());
+        assert_eq!(
+            t.matches("<DataArray").count(),
+            t.matches("</DataArray>").count()
+        );
         assert!(write_polydata(&p, &pts, &[Array::Scalar("radius", &[0.5])], &[], &[]).is_err());
         let mut s = PvdSeries::default();
         s.add(0.0, "a.vtp".into());
         s.write(&dir.join("a.pvd")).unwrap();
-        assert!(std::fs::read_to_string(dir.join("a.pvd")).unwrap().contains("file=\"a.vtp\""));
+        assert!(std::fs::read_to_string(dir.join("a.pvd"))
+            .unwrap()
+            .contains("file=\"a.vtp\""));
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }

@@ -81,33 +81,66 @@ pub fn case_hash(text: &str) -> String {
 
 /// Run a case to its end (or `stop_at`). Returns Err only for set-up problems; an unstable run
 /// returns Ok with status "failed" after writing its final output (the caller exits non-zero).
-pub fn run_case(case: &Case, case_file: &Path, case_text: &str, built: Built, opts: &RunOptions) -> Result<RunOutcome> {
+pub fn run_case(
+    case: &Case,
+    case_file: &Path,
+    case_text: &str,
+    built: Built,
+    opts: &RunOptions,
+) -> Result<RunOutcome> {
     match built.model {
         AnyModel::Hooke(m) => run_generic(case, case_file, case_text, built, m, opts),
         AnyModel::Hertz(m) => run_generic(case, case_file, case_text, built, m, opts),
     }
 }
 
-fn run_generic<M: ContactModel + Potential + Copy>(case: &Case, case_file: &Path, case_text: &str, built: Built, model: M, opts: &RunOptions) -> Result<RunOutcome> {
+fn run_generic<M: ContactModel + Potential + Copy>(
+    case: &Case,
+    case_file: &Path,
+    case_text: &str,
+    built: Built,
+    model: M,
+    opts: &RunOptions,
+) -> Result<RunOutcome> {
     let out = opts.out.clone().unwrap_or_else(|| case.output_dir());
-    std::fs::create_dir_all(out.join("frames")).with_context(|| format!("cannot create output folder {}", out.display()))?;
+    std::fs::create_dir_all(out.join("frames"))
+        .with_context(|| format!("cannot create output folder {}", out.display()))?;
     let threads = opts.threads.unwrap_or(case.run.threads);
-    let threads = if threads == 0 { std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1) } else { threads };
+    let threads = if threads == 0 {
+        std::thread::available_parallelism()
+            .map(|n| n.get())
+            .unwrap_or(1)
+    } else {
+        threads
+    };
     let hash = case_hash(case_text);
     let dt = built.params.dt;
 
     let (mut world, mut meta) = match &opts.restart {
         Some(ck) => {
-            let bytes = std::fs::read(ck).with_context(|| format!("cannot read checkpoint {}", ck.display()))?;
-            let rc: RunCheckpoint = bincode::deserialize(&bytes).map_err(|e| anyhow::anyhow!("{}: not a jamflow checkpoint ({e})", ck.display()))?;
+            let bytes = std::fs::read(ck)
+                .with_context(|| format!("cannot read checkpoint {}", ck.display()))?;
+            let rc: RunCheckpoint = bincode::deserialize(&bytes)
+                .map_err(|e| anyhow::anyhow!("{}: not a jamflow checkpoint ({e})", ck.display()))?;
             if rc.meta.case_hash != hash {
-                anyhow::bail!("{}: checkpoint was written for a different case file (hash {} vs {})", ck.display(), rc.meta.case_hash, hash);
+                anyhow::bail!(
+                    "{}: checkpoint was written for a different case file (hash {} vs {})",
+                    ck.display(),
+                    rc.meta.case_hash,
+                    hash
+                );
             }
-            let (params, state) = checkpoint::decode(&rc.dem, Some(&built.params)).map_err(|e| anyhow::anyhow!("{}: {e}", ck.display()))?;
+            let (params, state) = checkpoint::decode(&rc.dem, Some(&built.params))
+                .map_err(|e| anyhow::anyhow!("{}: {e}", ck.display()))?;
             (DemWorld::from_state(params, model, state, threads), rc.meta)
         }
         None => (
-            DemWorld::new(built.params.clone(), model, built.particles.clone(), threads),
+            DemWorld::new(
+                built.params.clone(),
+                model,
+                built.particles.clone(),
+                threads,
+            ),
             RunMeta {
                 case_hash: hash.clone(),
                 ..Default::default()
@@ -116,7 +149,10 @@ fn run_generic<M: ContactModel + Potential + Copy>(case: &Case, case_file: &Path
     };
 
     let total_steps = (case.run.duration / dt).round() as u64;
-    let stop_step = opts.stop_at.map(|t| ((t / dt).round() as u64).min(total_steps)).unwrap_or(total_steps);
+    let stop_step = opts
+        .stop_at
+        .map(|t| ((t / dt).round() as u64).min(total_steps))
+        .unwrap_or(total_steps);
     let every = |interval: f64, default: u64| -> u64 {
         if interval > 0.0 {
             ((interval / dt).round() as u64).max(1)
@@ -132,7 +168,12 @@ fn run_generic<M: ContactModel + Potential + Copy>(case: &Case, case_file: &Path
         ProgressBar::hidden()
     } else {
         let pb = ProgressBar::with_draw_target(Some(stop_step), ProgressDrawTarget::stderr());
-        pb.set_style(ProgressStyle::with_template("{spinner} [{elapsed_precise}] {bar:40} {pos}/{len} steps  t = {msg}  ETA {eta}").unwrap());
+        pb.set_style(
+            ProgressStyle::with_template(
+                "{spinner} [{elapsed_precise}] {bar:40} {pos}/{len} steps  t = {msg}  ETA {eta}",
+            )
+            .unwrap(),
+        );
         pb
     };
     pb.set_position(world.state.step);
@@ -225,7 +266,10 @@ fn run_generic<M: ContactModel + Potential + Copy>(case: &Case, case_file: &Path
         "state_digest": format!("{:016x}", state_digest(&world.state)),
         "restarted": opts.restart.is_some(),
     });
-    atomic_write(&out.join("summary.json"), serde_json::to_string_pretty(&summary)?.as_bytes())?;
+    atomic_write(
+        &out.join("summary.json"),
+        serde_json::to_string_pretty(&summary)?.as_bytes(),
+    )?;
     Ok(RunOutcome {
         status: status.into(),
         out_dir: out,
@@ -254,7 +298,19 @@ fn write_frame<M: ContactModel>(w: &DemWorld<M>, out: &Path, meta: &mut RunMeta)
     let k = meta.frames.entries.len();
     let path = vtk::frame_path(&out.join("frames"), "particles", k);
     let p = &w.state.p;
-    let fixed: Vec<i64> = p.state.iter().map(|s| if s.is_moving() { 0 } else if *s == jamflow_dem::State::Fixed { 1 } else { 2 }).collect();
+    let fixed: Vec<i64> = p
+        .state
+        .iter()
+        .map(|s| {
+            if s.is_moving() {
+                0
+            } else if *s == jamflow_dem::State::Fixed {
+                1
+            } else {
+                2
+            }
+        })
+        .collect();
     let ids: Vec<i64> = p.id.iter().map(|&i| i as i64).collect();
     vtk::write_polydata(
         &path,
@@ -271,7 +327,10 @@ fn write_frame<M: ContactModel>(w: &DemWorld<M>, out: &Path, meta: &mut RunMeta)
         &[],
     )
     .with_context(|| format!("cannot write {}", path.display()))?;
-    meta.frames.add(w.time(), format!("frames/{}", path.file_name().unwrap().to_string_lossy()));
+    meta.frames.add(
+        w.time(),
+        format!("frames/{}", path.file_name().unwrap().to_string_lossy()),
+    );
     meta.frames.write(&out.join("particles.pvd"))?;
     Ok(())
 }

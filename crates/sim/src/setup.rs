@@ -8,7 +8,9 @@ use jamflow_dem::neighbor::BoxDims;
 use jamflow_dem::packing::{pack, radii_for_fraction, PackingOptions, PackingRegion};
 use jamflow_dem::timestep::{self, StepRuleInput};
 use jamflow_dem::{DemParams, Particles, PlaneWall, State};
-use jamflow_io::case::{Boundary, Case, CaseError, ContactModelName, DampingMode, Source, StateName, TimeStep};
+use jamflow_io::case::{
+    Boundary, Case, CaseError, ContactModelName, DampingMode, Source, StateName, TimeStep,
+};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
@@ -69,12 +71,16 @@ pub fn build(case: &Case, file: &str, case_dir: &Path) -> Result<Built, CaseErro
         walls.push(PlaneWall::new(w.point, w.normal));
     }
     if walls.len() > 8 {
-        return Err(invalid(file, "walls", format!("at most 8 flat walls are supported (got {})", walls.len())));
+        return Err(invalid(
+            file,
+            "walls",
+            format!("at most 8 flat walls are supported (got {})", walls.len()),
+        ));
     }
 
     // particles
     let mut p = Particles::default();
-    let mut rng = ChaCha8Rng::seed_from_u64(case.run.seed ^ 0x5eed_0f_1e10c1);
+    let mut rng = ChaCha8Rng::seed_from_u64(case.run.seed ^ 0x5eed_0f1e_10c1);
     let mut packings = Vec::new();
     let mut next_id = 1u64;
     for (gi, g) in case.particles.iter().enumerate() {
@@ -103,15 +109,29 @@ pub fn build(case: &Case, file: &str, case_dir: &Path) -> Result<Built, CaseErro
                     Some(r) => (r.lo, r.hi),
                     None => (d.lo, d.hi),
                 };
-                let region_periodic = [0, 1, 2].map(|a| periodic[a] && lo[a] <= d.lo[a] && hi[a] >= d.hi[a]);
-                let region = PackingRegion { lo, hi, periodic: region_periodic };
+                let region_periodic =
+                    [0, 1, 2].map(|a| periodic[a] && lo[a] <= d.lo[a] && hi[a] >= d.hi[a]);
+                let region = PackingRegion {
+                    lo,
+                    hi,
+                    periodic: region_periodic,
+                };
                 let radii = radii_for_fraction(&region, dia, g.phi.unwrap_or_default());
-                let obstacles: Vec<([f64; 3], f64)> = p.x.iter().zip(p.radius.iter()).map(|(x, r)| (*x, *r)).collect();
+                let obstacles: Vec<([f64; 3], f64)> =
+                    p.x.iter()
+                        .zip(p.radius.iter())
+                        .map(|(x, r)| (*x, *r))
+                        .collect();
                 let opts = PackingOptions {
-                    seed: case.run.seed.wrapping_mul(1_000_003).wrapping_add(gi as u64),
+                    seed: case
+                        .run
+                        .seed
+                        .wrapping_mul(1_000_003)
+                        .wrapping_add(gi as u64),
                     ..Default::default()
                 };
-                let pk = pack(&region, &radii, &obstacles, &opts).map_err(|e| invalid(file, &key("phi"), format!("packing failed: {e}")))?;
+                let pk = pack(&region, &radii, &obstacles, &opts)
+                    .map_err(|e| invalid(file, &key("phi"), format!("packing failed: {e}")))?;
                 for (c, r) in pk.centres.iter().zip(pk.radii.iter()) {
                     push(&mut p, *c, v0, [0.0; 3], *r, rho, &mut rng);
                 }
@@ -133,23 +153,62 @@ pub fn build(case: &Case, file: &str, case_dir: &Path) -> Result<Built, CaseErro
                     _ => vec![],
                 };
                 for (x, dia) in pos.iter().zip(diams) {
-                    push(&mut p, *x, v0, [0.0; 3], 0.5 * dia, g.density.unwrap_or_default(), &mut rng);
+                    push(
+                        &mut p,
+                        *x,
+                        v0,
+                        [0.0; 3],
+                        0.5 * dia,
+                        g.density.unwrap_or_default(),
+                        &mut rng,
+                    );
                 }
             }
             Source::LammpsData => {
                 let rel = g.file.clone().unwrap_or_default();
-                let path = if rel.is_absolute() { rel.clone() } else { case_dir.join(&rel) };
-                let text = std::fs::read_to_string(&path).map_err(|e| invalid(file, &key("file"), format!("cannot read {}: {e}", path.display())))?;
-                let data = jamflow_dem::lammps::parse_data(&text).map_err(|e| invalid(file, &key("file"), format!("{}: {e}", path.display())))?;
+                let path = if rel.is_absolute() {
+                    rel.clone()
+                } else {
+                    case_dir.join(&rel)
+                };
+                let text = std::fs::read_to_string(&path).map_err(|e| {
+                    invalid(
+                        file,
+                        &key("file"),
+                        format!("cannot read {}: {e}", path.display()),
+                    )
+                })?;
+                let data = jamflow_dem::lammps::parse_data(&text)
+                    .map_err(|e| invalid(file, &key("file"), format!("{}: {e}", path.display())))?;
                 for a in &data.atoms {
-                    let st = if g.fixed_types.contains(&a.atom_type) { State::Fixed } else { state };
+                    let st = if g.fixed_types.contains(&a.atom_type) {
+                        State::Fixed
+                    } else {
+                        state
+                    };
                     let rho = g.density.unwrap_or(a.density);
-                    let (v, w) = if st == State::Moving { (g.velocity.unwrap_or(a.v), a.omega) } else { ([0.0; 3], [0.0; 3]) };
+                    let (v, w) = if st == State::Moving {
+                        (g.velocity.unwrap_or(a.v), a.omega)
+                    } else {
+                        ([0.0; 3], [0.0; 3])
+                    };
                     if let Some(ax) = jamflow_io::case::outside(case, a.x, 0.5 * a.diameter) {
-                        return Err(invalid(file, &key("file"), format!("atom {} lies outside the domain along {}", a.id, ["x", "y", "z"][ax])));
+                        return Err(invalid(
+                            file,
+                            &key("file"),
+                            format!(
+                                "atom {} lies outside the domain along {}",
+                                a.id,
+                                ["x", "y", "z"][ax]
+                            ),
+                        ));
                     }
                     if !(a.diameter > 0.0 && rho > 0.0) {
-                        return Err(invalid(file, &key("file"), format!("atom {} has a non-positive diameter or density", a.id)));
+                        return Err(invalid(
+                            file,
+                            &key("file"),
+                            format!("atom {} has a non-positive diameter or density", a.id),
+                        ));
                     }
                     p.id.push(next_id);
                     p.x.push(a.x);
@@ -180,13 +239,23 @@ pub fn build(case: &Case, file: &str, case_dir: &Path) -> Result<Built, CaseErro
                 DampingMode::Gamma => Damping::Gamma,
                 DampingMode::Restitution => Damping::Restitution { e: ct.restitution },
             };
-            AnyModel::Hooke(HookeHistory::new(ct.kn, ct.kt, ct.gamma_n, ct.gamma_t, ct.mu, damping))
+            AnyModel::Hooke(HookeHistory::new(
+                ct.kn, ct.kt, ct.gamma_n, ct.gamma_t, ct.mu, damping,
+            ))
         }
-        ContactModelName::Hertz => AnyModel::Hertz(HertzMindlin::new(ct.youngs_modulus.unwrap_or_default(), ct.poisson_ratio, ct.restitution, ct.mu)),
+        ContactModelName::Hertz => AnyModel::Hertz(HertzMindlin::new(
+            ct.youngs_modulus.unwrap_or_default(),
+            ct.poisson_ratio,
+            ct.restitution,
+            ct.mu,
+        )),
     };
 
     // step rule
-    let mut masses: Vec<(f64, f64)> = (0..p.len()).filter(|&i| p.state[i].is_moving()).map(|i| (p.mass[i], p.radius[i])).collect();
+    let mut masses: Vec<(f64, f64)> = (0..p.len())
+        .filter(|&i| p.state[i].is_moving())
+        .map(|i| (p.mass[i], p.radius[i]))
+        .collect();
     masses.sort_by(|a, b| a.0.total_cmp(&b.0));
     let has_imm = !walls.is_empty() || p.len() > n_moving;
     let inp = StepRuleInput {
@@ -196,13 +265,25 @@ pub fn build(case: &Case, file: &str, case_dir: &Path) -> Result<Built, CaseErro
     };
     let meff_min = timestep::min_meff(&inp);
     let (t0, gmax) = match model {
-        AnyModel::Hooke(m) => (timestep::hooke_t0(ct.kn, &inp), jamflow_dem::ContactModel::max_gamma_n(&m, meff_min)),
+        AnyModel::Hooke(m) => (
+            timestep::hooke_t0(ct.kn, &inp),
+            jamflow_dem::ContactModel::max_gamma_n(&m, meff_min),
+        ),
         AnyModel::Hertz(m) => {
-            let vmax = (0..p.len()).map(|i| p.v[i].iter().map(|c| c * c).sum::<f64>().sqrt()).fold(0.0, f64::max);
+            let vmax = (0..p.len())
+                .map(|i| p.v[i].iter().map(|c| c * c).sum::<f64>().sqrt())
+                .fold(0.0, f64::max);
             let v = ct.impact_speed.unwrap_or((2.0 * vmax).max(0.1));
             let r = masses[0].1;
-            let pair = inp.m2.map(|m2| m.contact_time(inp.m1 * m2 / (inp.m1 + m2), 0.5 * r, v)).unwrap_or(f64::INFINITY);
-            let wall = if has_imm { m.contact_time(inp.m1, r, v) } else { f64::INFINITY };
+            let pair = inp
+                .m2
+                .map(|m2| m.contact_time(inp.m1 * m2 / (inp.m1 + m2), 0.5 * r, v))
+                .unwrap_or(f64::INFINITY);
+            let wall = if has_imm {
+                m.contact_time(inp.m1, r, v)
+            } else {
+                f64::INFINITY
+            };
             (pair.min(wall), 0.0)
         }
     };
@@ -210,7 +291,13 @@ pub fn build(case: &Case, file: &str, case_dir: &Path) -> Result<Built, CaseErro
     let dt_max = timestep::max_dt(t0, nc, gmax);
     let dt = match case.run.dt {
         TimeStep::Value(dt) => {
-            timestep::check_dt(dt, t0, nc, gmax).map_err(|e| invalid(file, "run.dt", format!("{e}; use dt = \"auto\" for the largest allowed step ({dt_max:.4e} s)")))?;
+            timestep::check_dt(dt, t0, nc, gmax).map_err(|e| {
+                invalid(
+                    file,
+                    "run.dt",
+                    format!("{e}; use dt = \"auto\" for the largest allowed step ({dt_max:.4e} s)"),
+                )
+            })?;
             dt
         }
         _ => dt_max,
@@ -219,7 +306,11 @@ pub fn build(case: &Case, file: &str, case_dir: &Path) -> Result<Built, CaseErro
     let dmin = p.radius.iter().cloned().fold(f64::INFINITY, f64::min) * 2.0;
     let rmax = p.radius.iter().cloned().fold(0.0, f64::max);
     let skin = ct.skin.unwrap_or(0.1 * dmin);
-    let bx = BoxDims { lo: d.lo, hi: d.hi, periodic };
+    let bx = BoxDims {
+        lo: d.lo,
+        hi: d.hi,
+        periodic,
+    };
     for a in 0..3 {
         if periodic[a] && d.hi[a] - d.lo[a] <= 2.0 * (2.0 * rmax + skin) {
             return Err(invalid(file, "domain.hi", format!("periodic axis {} must be longer than twice the interaction range (2·(d_max + skin) = {:.4e} m)", ["x", "y", "z"][a], 2.0 * (2.0 * rmax + skin))));
@@ -231,7 +322,11 @@ pub fn build(case: &Case, file: &str, case_dir: &Path) -> Result<Built, CaseErro
         gravity: d.gravity,
         bx,
         walls,
-        no_immobile_wrap: if ct.immobile_contacts_through_periodic { [false; 3] } else { periodic },
+        no_immobile_wrap: if ct.immobile_contacts_through_periodic {
+            [false; 3]
+        } else {
+            periodic
+        },
         sort_every: 20,
         max_overlap_fraction: ct.max_overlap,
         escape_margin: 0.0,
