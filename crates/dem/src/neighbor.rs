@@ -309,21 +309,36 @@ impl NeighborList {
     /// Copy the tangential history from `old` into `self`. `old_index[i_new]` is the index the
     /// particle had in `old` (identity unless the particles were reordered). A pair stored as
     /// (b, a) in the old list carries the opposite-signed history.
-    pub fn transfer_history(&mut self, old: &NeighborList, old_index: Option<&[u32]>) {
-        let n = self.offs.len() - 1;
-        for i in 0..n {
-            for k in self.row(i) {
-                let j = self.j[k] as usize;
-                let (a, b) = match old_index {
-                    Some(m) => (m[i] as usize, m[j] as usize),
-                    None => (i, j),
-                };
-                let (lo, hi, sign) = if a < b { (a, b, 1.0) } else { (b, a, -1.0) };
-                if let Some(ko) = old.find(lo, hi) {
-                    let s = old.shear[ko];
-                    self.shear[k] = [sign * s[0], sign * s[1], sign * s[2]];
-                }
+    pub fn transfer_history(
+        &mut self,
+        old: &NeighborList,
+        old_index: Option<&[u32]>,
+        parallel: bool,
+    ) {
+        let (is, js) = (&self.i, &self.j);
+        let fetch = |k: usize, s: &mut V3| {
+            let (i, j) = (is[k] as usize, js[k] as usize);
+            let (a, b) = match old_index {
+                Some(m) => (m[i] as usize, m[j] as usize),
+                None => (i, j),
+            };
+            let (lo, hi, sign) = if a < b { (a, b, 1.0) } else { (b, a, -1.0) };
+            if let Some(ko) = old.find(lo, hi) {
+                let o = old.shear[ko];
+                *s = [sign * o[0], sign * o[1], sign * o[2]];
             }
+        };
+        if parallel {
+            self.shear
+                .par_iter_mut()
+                .enumerate()
+                .with_min_len(4096)
+                .for_each(|(k, s)| fetch(k, s));
+        } else {
+            self.shear
+                .iter_mut()
+                .enumerate()
+                .for_each(|(k, s)| fetch(k, s));
         }
     }
 }

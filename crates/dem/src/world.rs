@@ -213,72 +213,83 @@ impl<M: ContactModel> DemWorld<M> {
     /// than half the skin since the last neighbour build.
     fn initial_integrate(&mut self) -> bool {
         let dt = self.params.dt;
-        let dtf = 0.5 * dt;
-        let dtfrotate = dtf / 0.4;
         let trig = 0.25 * self.params.skin * self.params.skin;
         let p = &mut self.state.p;
         let xr = &self.state.x_ref;
         if xr.len() != p.x.len() {
             return true;
         }
-        let mut maxd: f64 = 0.0;
-        let it =
-            p.x.iter_mut()
-                .zip(p.v.iter_mut())
-                .zip(p.omega.iter_mut())
-                .zip(p.f.iter().zip(p.torque.iter()))
-                .zip(p.mass.iter().zip(p.radius.iter()))
-                .zip(p.state.iter().zip(xr.iter()));
-        for (((((x, v), w), (f, t)), (&m, &r)), (st, x0)) in it {
-            if *st != State::Moving {
-                continue;
-            }
-            let dtfm = dtf / m;
-            v[0] += dtfm * f[0];
-            v[1] += dtfm * f[1];
-            v[2] += dtfm * f[2];
-            x[0] += dt * v[0];
-            x[1] += dt * v[1];
-            x[2] += dt * v[2];
-            let dtirotate = dtfrotate / (r * r * m);
-            w[0] += dtirotate * t[0];
-            w[1] += dtirotate * t[1];
-            w[2] += dtirotate * t[2];
-            let d = (x[0] - x0[0]) * (x[0] - x0[0])
-                + (x[1] - x0[1]) * (x[1] - x0[1])
-                + (x[2] - x0[2]) * (x[2] - x0[2]);
-            maxd = maxd.max(d);
-        }
+        let maxd = match &self.pool {
+            None => kick_drift(
+                &mut p.x,
+                &mut p.v,
+                &mut p.omega,
+                &p.f,
+                &p.torque,
+                &p.mass,
+                &p.radius,
+                &p.state,
+                xr,
+                dt,
+            ),
+            Some(pool) => pool.install(|| {
+                p.x.par_chunks_mut(INTEGRATE_CHUNK)
+                    .zip(p.v.par_chunks_mut(INTEGRATE_CHUNK))
+                    .zip(p.omega.par_chunks_mut(INTEGRATE_CHUNK))
+                    .zip(
+                        p.f.par_chunks(INTEGRATE_CHUNK)
+                            .zip(p.torque.par_chunks(INTEGRATE_CHUNK)),
+                    )
+                    .zip(
+                        p.mass
+                            .par_chunks(INTEGRATE_CHUNK)
+                            .zip(p.radius.par_chunks(INTEGRATE_CHUNK)),
+                    )
+                    .zip(
+                        p.state
+                            .par_chunks(INTEGRATE_CHUNK)
+                            .zip(xr.par_chunks(INTEGRATE_CHUNK)),
+                    )
+                    .map(|(((((x, v), w), (f, t)), (m, r)), (st, x0))| {
+                        kick_drift(x, v, w, f, t, m, r, st, x0, dt)
+                    })
+                    .reduce(|| 0.0, f64::max)
+            }),
+        };
         maxd > trig
     }
 
     fn final_integrate(&mut self) -> Result<(), DemError> {
         let dt = self.params.dt;
-        let dtf = 0.5 * dt;
-        let dtfrotate = dtf / 0.4;
         let p = &mut self.state.p;
-        let mut acc = 0.0;
-        let it =
-            p.v.iter_mut()
-                .zip(p.omega.iter_mut())
-                .zip(p.f.iter().zip(p.torque.iter()))
-                .zip(p.mass.iter().zip(p.radius.iter()))
-                .zip(p.state.iter());
-        for ((((v, w), (f, t)), (&m, &r)), st) in it {
-            if *st != State::Moving {
-                continue;
-            }
-            let dtfm = dtf / m;
-            v[0] += dtfm * f[0];
-            v[1] += dtfm * f[1];
-            v[2] += dtfm * f[2];
-            let dtirotate = dtfrotate / (r * r * m);
-            w[0] += dtirotate * t[0];
-            w[1] += dtirotate * t[1];
-            w[2] += dtirotate * t[2];
-            // x and ω can only turn non-finite through v or T, which turn v non-finite first
-            acc += v[0] + v[1] + v[2];
-        }
+        let acc = match &self.pool {
+            None => kick(
+                &mut p.v,
+                &mut p.omega,
+                &p.f,
+                &p.torque,
+                &p.mass,
+                &p.radius,
+                &p.state,
+                dt,
+            ),
+            Some(pool) => pool.install(|| {
+                p.v.par_chunks_mut(INTEGRATE_CHUNK)
+                    .zip(p.omega.par_chunks_mut(INTEGRATE_CHUNK))
+                    .zip(
+                        p.f.par_chunks(INTEGRATE_CHUNK)
+                            .zip(p.torque.par_chunks(INTEGRATE_CHUNK)),
+                    )
+                    .zip(
+                        p.mass
+                            .par_chunks(INTEGRATE_CHUNK)
+                            .zip(p.radius.par_chunks(INTEGRATE_CHUNK)),
+                    )
+                    .zip(p.state.par_chunks(INTEGRATE_CHUNK))
+                    .map(|((((v, w), (f, t)), (m, r)), st)| kick(v, w, f, t, m, r, st, dt))
+                    .sum::<f64>()
+            }),
+        };
         if acc.is_finite() {
             return Ok(());
         }
@@ -457,7 +468,12 @@ impl<M: ContactModel> DemWorld<M> {
             None => neighbor::build(&inp),
         };
         if !self.state.nl.offs.is_empty() {
-            nl.transfer_history(&self.state.nl, perm.as_deref());
+            match &self.pool {
+                Some(pool) => {
+                    pool.install(|| nl.transfer_history(&self.state.nl, perm.as_deref(), true))
+                }
+                None => nl.transfer_history(&self.state.nl, perm.as_deref(), false),
+            }
         }
         self.state.nl = nl;
         // walls that can be reached before the next build
@@ -918,6 +934,97 @@ impl<M: ContactModel> DemWorld<M> {
             }
         }
     }
+}
+
+/// Particles per parallel chunk of the integration loops.
+const INTEGRATE_CHUNK: usize = 2048;
+
+/// First half kick and drift (LAMMPS `fix nve/sphere` initial_integrate) of the moving particles
+/// of a slice; returns the largest squared displacement since the last neighbour build.
+#[allow(clippy::too_many_arguments)]
+fn kick_drift(
+    x: &mut [V3],
+    v: &mut [V3],
+    w: &mut [V3],
+    f: &[V3],
+    t: &[V3],
+    m: &[f64],
+    r: &[f64],
+    st: &[State],
+    x0: &[V3],
+    dt: f64,
+) -> f64 {
+    let dtf = 0.5 * dt;
+    let dtfrotate = dtf / 0.4;
+    let mut maxd: f64 = 0.0;
+    let it = x
+        .iter_mut()
+        .zip(v.iter_mut())
+        .zip(w.iter_mut())
+        .zip(f.iter().zip(t.iter()))
+        .zip(m.iter().zip(r.iter()))
+        .zip(st.iter().zip(x0.iter()));
+    for (((((x, v), w), (f, t)), (&m, &r)), (st, x0)) in it {
+        if *st != State::Moving {
+            continue;
+        }
+        let dtfm = dtf / m;
+        v[0] += dtfm * f[0];
+        v[1] += dtfm * f[1];
+        v[2] += dtfm * f[2];
+        x[0] += dt * v[0];
+        x[1] += dt * v[1];
+        x[2] += dt * v[2];
+        let dtirotate = dtfrotate / (r * r * m);
+        w[0] += dtirotate * t[0];
+        w[1] += dtirotate * t[1];
+        w[2] += dtirotate * t[2];
+        let d = (x[0] - x0[0]) * (x[0] - x0[0])
+            + (x[1] - x0[1]) * (x[1] - x0[1])
+            + (x[2] - x0[2]) * (x[2] - x0[2]);
+        maxd = maxd.max(d);
+    }
+    maxd
+}
+
+/// Second half kick (final_integrate); returns a sum of the velocities whose finiteness tells
+/// whether every state stayed finite (x and ω can only turn non-finite through v or T, and T
+/// turns v non-finite in the same step).
+#[allow(clippy::too_many_arguments)]
+fn kick(
+    v: &mut [V3],
+    w: &mut [V3],
+    f: &[V3],
+    t: &[V3],
+    m: &[f64],
+    r: &[f64],
+    st: &[State],
+    dt: f64,
+) -> f64 {
+    let dtf = 0.5 * dt;
+    let dtfrotate = dtf / 0.4;
+    let mut acc = 0.0;
+    let it = v
+        .iter_mut()
+        .zip(w.iter_mut())
+        .zip(f.iter().zip(t.iter()))
+        .zip(m.iter().zip(r.iter()))
+        .zip(st.iter());
+    for ((((v, w), (f, t)), (&m, &r)), st) in it {
+        if *st != State::Moving {
+            continue;
+        }
+        let dtfm = dtf / m;
+        v[0] += dtfm * f[0];
+        v[1] += dtfm * f[1];
+        v[2] += dtfm * f[2];
+        let dtirotate = dtfrotate / (r * r * m);
+        w[0] += dtirotate * t[0];
+        w[1] += dtirotate * t[1];
+        w[2] += dtirotate * t[2];
+        acc += v[0] + v[1] + v[2] + (w[0] + w[1] + w[2]);
+    }
+    acc
 }
 
 /// Elastic energy of a contact, for conservation checks.
