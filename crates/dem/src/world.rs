@@ -600,7 +600,6 @@ impl<M: ContactModel> DemWorld<M> {
             if list.len() < e1 - e0 {
                 list.resize(e1 - e0, 0);
             }
-            let mut nt = 0usize;
             for (kk, (((&ii, &jj), &code), tk)) in eis[e0..e1]
                 .iter()
                 .zip(js[e0..e1].iter())
@@ -625,8 +624,13 @@ impl<M: ContactModel> DemWorld<M> {
                     pf[kk] = [0.0; 6];
                 }
                 *tk = t as u8;
+            }
+            // compaction in a separate pass: the running count then depends only on bytes already
+            // in L1, not on the neighbour loads of the distance test (no loop-carried latency chain)
+            let mut nt = 0usize;
+            for (kk, &tk) in touch.iter().enumerate() {
                 list[nt] = kk as u32;
-                nt += t as usize;
+                nt += tk as usize;
             }
             // phase B: the contact law on touching entries only
             let mut cur = usize::MAX;
