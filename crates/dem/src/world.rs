@@ -125,6 +125,10 @@ pub struct DemWorld<M: ContactModel> {
     pool: Option<rayon::ThreadPool>,
     /// Per-block scratch lists of touching entries (kept between steps to avoid allocation).
     scratch: Vec<Vec<u32>>,
+    /// Per particle (Δt/2)/m and (Δt/2)/(0.4 R² m), the LAMMPS `dtfm` and `dtirotate`, computed
+    /// once with LAMMPS's expressions (so the kicks are bitwise those of computing them every
+    /// step); zero for particles that never move, which makes the kick loops branch-free.
+    coef: Vec<[f64; 2]>,
 }
 
 impl<M: ContactModel> DemWorld<M> {
@@ -159,6 +163,7 @@ impl<M: ContactModel> DemWorld<M> {
             state,
             pool,
             scratch: Vec::new(),
+            coef: Vec::new(),
         }
     }
 
@@ -219,6 +224,10 @@ impl<M: ContactModel> DemWorld<M> {
         if xr.len() != p.x.len() {
             return true;
         }
+        if self.coef.len() != p.len() {
+            self.coef = kick_coefficients(p, dt);
+        }
+        let coef = &self.coef;
         let maxd = match &self.pool {
             None => kick_drift(
                 &mut p.x,
@@ -226,33 +235,18 @@ impl<M: ContactModel> DemWorld<M> {
                 &mut p.omega,
                 &p.f,
                 &p.torque,
-                &p.mass,
-                &p.radius,
-                &p.state,
+                coef,
                 xr,
                 dt,
             ),
             Some(pool) => pool.install(|| {
-                p.x.par_chunks_mut(INTEGRATE_CHUNK)
-                    .zip(p.v.par_chunks_mut(INTEGRATE_CHUNK))
-                    .zip(p.omega.par_chunks_mut(INTEGRATE_CHUNK))
-                    .zip(
-                        p.f.par_chunks(INTEGRATE_CHUNK)
-                            .zip(p.torque.par_chunks(INTEGRATE_CHUNK)),
-                    )
-                    .zip(
-                        p.mass
-                            .par_chunks(INTEGRATE_CHUNK)
-                            .zip(p.radius.par_chunks(INTEGRATE_CHUNK)),
-                    )
-                    .zip(
-                        p.state
-                            .par_chunks(INTEGRATE_CHUNK)
-                            .zip(xr.par_chunks(INTEGRATE_CHUNK)),
-                    )
-                    .map(|(((((x, v), w), (f, t)), (m, r)), (st, x0))| {
-                        kick_drift(x, v, w, f, t, m, r, st, x0, dt)
-                    })
+                const C: usize = INTEGRATE_CHUNK;
+                p.x.par_chunks_mut(C)
+                    .zip(p.v.par_chunks_mut(C))
+                    .zip(p.omega.par_chunks_mut(C))
+                    .zip(p.f.par_chunks(C).zip(p.torque.par_chunks(C)))
+                    .zip(coef.par_chunks(C).zip(xr.par_chunks(C)))
+                    .map(|((((x, v), w), (f, t)), (c, x0))| kick_drift(x, v, w, f, t, c, x0, dt))
                     .reduce(|| 0.0, f64::max)
             }),
         };
@@ -262,31 +256,19 @@ impl<M: ContactModel> DemWorld<M> {
     fn final_integrate(&mut self) -> Result<(), DemError> {
         let dt = self.params.dt;
         let p = &mut self.state.p;
+        if self.coef.len() != p.len() {
+            self.coef = kick_coefficients(p, dt);
+        }
+        let coef = &self.coef;
         let acc = match &self.pool {
-            None => kick(
-                &mut p.v,
-                &mut p.omega,
-                &p.f,
-                &p.torque,
-                &p.mass,
-                &p.radius,
-                &p.state,
-                dt,
-            ),
+            None => kick(&mut p.v, &mut p.omega, &p.f, &p.torque, coef),
             Some(pool) => pool.install(|| {
-                p.v.par_chunks_mut(INTEGRATE_CHUNK)
-                    .zip(p.omega.par_chunks_mut(INTEGRATE_CHUNK))
-                    .zip(
-                        p.f.par_chunks(INTEGRATE_CHUNK)
-                            .zip(p.torque.par_chunks(INTEGRATE_CHUNK)),
-                    )
-                    .zip(
-                        p.mass
-                            .par_chunks(INTEGRATE_CHUNK)
-                            .zip(p.radius.par_chunks(INTEGRATE_CHUNK)),
-                    )
-                    .zip(p.state.par_chunks(INTEGRATE_CHUNK))
-                    .map(|((((v, w), (f, t)), (m, r)), st)| kick(v, w, f, t, m, r, st, dt))
+                const C: usize = INTEGRATE_CHUNK;
+                p.v.par_chunks_mut(C)
+                    .zip(p.omega.par_chunks_mut(C))
+                    .zip(p.f.par_chunks(C).zip(p.torque.par_chunks(C)))
+                    .zip(coef.par_chunks(C))
+                    .map(|(((v, w), (f, t)), c)| kick(v, w, f, t, c))
                     .sum::<f64>()
             }),
         };
@@ -443,6 +425,7 @@ impl<M: ContactModel> DemWorld<M> {
             );
             if pm.iter().enumerate().any(|(a, &b)| a as u32 != b) {
                 p.permute(&pm);
+                self.coef.clear();
                 let nw = self.params.walls.len();
                 let old = std::mem::take(&mut self.state.wall_shear);
                 self.state.wall_shear = pm
@@ -943,43 +926,49 @@ impl<M: ContactModel> DemWorld<M> {
 /// Particles per parallel chunk of the integration loops.
 const INTEGRATE_CHUNK: usize = 2048;
 
-/// First half kick and drift (LAMMPS `fix nve/sphere` initial_integrate) of the moving particles
-/// of a slice; returns the largest squared displacement since the last neighbour build.
-#[allow(clippy::too_many_arguments)]
+/// Per-particle kick coefficients (see `DemWorld::coef`).
+fn kick_coefficients(p: &Particles, dt: f64) -> Vec<[f64; 2]> {
+    let dtf = 0.5 * dt;
+    let dtfrotate = dtf / 0.4;
+    (0..p.len())
+        .map(|i| {
+            if p.state[i] == State::Moving {
+                let (m, r) = (p.mass[i], p.radius[i]);
+                [dtf / m, dtfrotate / (r * r * m)]
+            } else {
+                [0.0, 0.0]
+            }
+        })
+        .collect()
+}
+
+/// First half kick and drift (LAMMPS `fix nve/sphere` initial_integrate) of a slice of particles;
+/// returns the largest squared displacement since the last neighbour build. Particles that never
+/// move have zero coefficients and zero velocity, so they stay where they are.
 fn kick_drift(
     x: &mut [V3],
     v: &mut [V3],
     w: &mut [V3],
     f: &[V3],
     t: &[V3],
-    m: &[f64],
-    r: &[f64],
-    st: &[State],
+    coef: &[[f64; 2]],
     x0: &[V3],
     dt: f64,
 ) -> f64 {
-    let dtf = 0.5 * dt;
-    let dtfrotate = dtf / 0.4;
     let mut maxd: f64 = 0.0;
     let it = x
         .iter_mut()
         .zip(v.iter_mut())
         .zip(w.iter_mut())
         .zip(f.iter().zip(t.iter()))
-        .zip(m.iter().zip(r.iter()))
-        .zip(st.iter().zip(x0.iter()));
-    for (((((x, v), w), (f, t)), (&m, &r)), (st, x0)) in it {
-        if *st != State::Moving {
-            continue;
-        }
-        let dtfm = dtf / m;
+        .zip(coef.iter().zip(x0.iter()));
+    for ((((x, v), w), (f, t)), (&[dtfm, dtirotate], x0)) in it {
         v[0] += dtfm * f[0];
         v[1] += dtfm * f[1];
         v[2] += dtfm * f[2];
         x[0] += dt * v[0];
         x[1] += dt * v[1];
         x[2] += dt * v[2];
-        let dtirotate = dtfrotate / (r * r * m);
         w[0] += dtirotate * t[0];
         w[1] += dtirotate * t[1];
         w[2] += dtirotate * t[2];
@@ -994,35 +983,17 @@ fn kick_drift(
 /// Second half kick (final_integrate); returns a sum of the velocities whose finiteness tells
 /// whether every state stayed finite (x and ω can only turn non-finite through v or T, and T
 /// turns v non-finite in the same step).
-#[allow(clippy::too_many_arguments)]
-fn kick(
-    v: &mut [V3],
-    w: &mut [V3],
-    f: &[V3],
-    t: &[V3],
-    m: &[f64],
-    r: &[f64],
-    st: &[State],
-    dt: f64,
-) -> f64 {
-    let dtf = 0.5 * dt;
-    let dtfrotate = dtf / 0.4;
+fn kick(v: &mut [V3], w: &mut [V3], f: &[V3], t: &[V3], coef: &[[f64; 2]]) -> f64 {
     let mut acc = 0.0;
     let it = v
         .iter_mut()
         .zip(w.iter_mut())
         .zip(f.iter().zip(t.iter()))
-        .zip(m.iter().zip(r.iter()))
-        .zip(st.iter());
-    for ((((v, w), (f, t)), (&m, &r)), st) in it {
-        if *st != State::Moving {
-            continue;
-        }
-        let dtfm = dtf / m;
+        .zip(coef.iter());
+    for (((v, w), (f, t)), &[dtfm, dtirotate]) in it {
         v[0] += dtfm * f[0];
         v[1] += dtfm * f[1];
         v[2] += dtfm * f[2];
-        let dtirotate = dtfrotate / (r * r * m);
         w[0] += dtirotate * t[0];
         w[1] += dtirotate * t[1];
         w[2] += dtirotate * t[2];
