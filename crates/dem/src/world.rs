@@ -945,6 +945,7 @@ fn kick_coefficients(p: &Particles, dt: f64) -> Vec<[f64; 2]> {
 /// First half kick and drift (LAMMPS `fix nve/sphere` initial_integrate) of a slice of particles;
 /// returns the largest squared displacement since the last neighbour build. Particles that never
 /// move have zero coefficients and zero velocity, so they stay where they are.
+#[allow(clippy::too_many_arguments)]
 fn kick_drift(
     x: &mut [V3],
     v: &mut [V3],
