@@ -511,12 +511,6 @@ impl<M: ContactModel> DemWorld<M> {
         st.touch.resize(ne, 0);
         let model = &self.model;
         let nblocks = n.div_ceil(BLOCK);
-        for f in st.p.f.iter_mut() {
-            *f = [0.0; 3];
-        }
-        for t in st.p.torque.iter_mut() {
-            *t = [0.0; 3];
-        }
 
         // --- pass 1 ---------------------------------------------------------------------------
         type Job<'a> = (
@@ -577,6 +571,8 @@ impl<M: ContactModel> DemWorld<M> {
             let e0 = offs[b * BLOCK] as usize;
             let e1 = e0 + shear.len();
             let i0 = b * BLOCK;
+            fo.fill([0.0; 3]);
+            to.fill([0.0; 3]);
             // phase A: distance test of every entry, without data-dependent branches; the
             // touching entries are collected in a compact list. Invariant: an entry that does not
             // touch has zero history and a zero force buffer.
