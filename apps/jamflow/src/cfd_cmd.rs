@@ -25,6 +25,6 @@ pub fn validate(_quick: bool) -> anyhow::Result<Vec<Check>> {
 }
 
 /// Run the CFD benchmark.
-pub fn bench(_opts: &CfdBenchOptions) -> anyhow::Result<()> {
-    anyhow::bail!("the CFD benchmark is not built yet")
+pub fn bench(opts: &CfdBenchOptions) -> anyhow::Result<()> {
+    anyhow::bail!("the CFD benchmark is not built yet (asked for {opts:?})")
 }
