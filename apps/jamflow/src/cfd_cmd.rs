@@ -26,5 +26,12 @@ pub fn validate(_quick: bool) -> anyhow::Result<Vec<Check>> {
 
 /// Run the CFD benchmark.
 pub fn bench(opts: &CfdBenchOptions) -> anyhow::Result<()> {
-    anyhow::bail!("the CFD benchmark is not built yet (asked for {opts:?})")
+    anyhow::bail!(
+        "the CFD benchmark is not built yet (grid {:?}, vs OpenFOAM {}, json {}, anchors {}, steps {:?})",
+        opts.grid,
+        opts.vs_openfoam,
+        opts.json,
+        opts.anchors.display(),
+        opts.steps
+    )
 }
