@@ -59,15 +59,44 @@ fn held_spheres_never_move_and_collide_like_fixed_ones() {
     use jamflow_dem::{DemWorld, HookeHistory, Particles, State};
     let run = |state: State| {
         let mut p = Particles::default();
-        p.push(1, [-0.00051, 0.0, 0.0], [0.3, 0.0, 0.0], [0.0; 3], 0.5e-3, RHO, State::Moving);
-        p.push(2, [0.0005, 0.0, 0.0], [0.0; 3], [0.0; 3], 0.5e-3, RHO, state);
-        let mut w = DemWorld::new(open_params(1e-7, [-0.01; 3], [0.01; 3]), HookeHistory::paper_table1(), p, 1);
+        p.push(
+            1,
+            [-0.00051, 0.0, 0.0],
+            [0.3, 0.0, 0.0],
+            [0.0; 3],
+            0.5e-3,
+            RHO,
+            State::Moving,
+        );
+        p.push(
+            2,
+            [0.0005, 0.0, 0.0],
+            [0.0; 3],
+            [0.0; 3],
+            0.5e-3,
+            RHO,
+            state,
+        );
+        let mut w = DemWorld::new(
+            open_params(1e-7, [-0.01; 3], [0.01; 3]),
+            HookeHistory::paper_table1(),
+            p,
+            1,
+        );
         w.run(3000).unwrap();
-        (w.state.p.v[0], w.state.p.x[1], w.state.p.v[1], w.state.p.f[1])
+        (
+            w.state.p.v[0],
+            w.state.p.x[1],
+            w.state.p.v[1],
+            w.state.p.f[1],
+        )
     };
     let (v_fixed, x_fixed, _, _) = run(State::Fixed);
     let (v_held, x_held, v_h, f_h) = run(State::Held);
-    assert_eq!(v_fixed, v_held, "a held sphere has infinite mass in contacts, like a fixed one");
+    assert_eq!(
+        v_fixed, v_held,
+        "a held sphere has infinite mass in contacts, like a fixed one"
+    );
     assert_eq!(x_held, [0.0005, 0.0, 0.0], "held spheres never move");
     assert_eq!(v_h, [0.0; 3]);
     assert!(v_fixed[0] < 0.0, "the moving sphere rebounded");
