@@ -818,6 +818,17 @@ pub fn bench_system(
     let p = particles_from_data(&data, &[]);
     let n = p.len();
     let mut params = lammps_params(&data, 2e-6);
+    // the anchor systems use collision_steps = 18, for which LAMMPS's 2 µs step obeys SPEC §1
+    let masses: Vec<f64> = p.mass.iter().copied().collect();
+    let m1 = masses.iter().cloned().fold(f64::INFINITY, f64::min);
+    let inp = timestep::StepRuleInput {
+        m1,
+        m2: Some(m1),
+        has_immobile_or_walls: true,
+    };
+    let model = HookeHistory::paper_table1();
+    let t0 = timestep::hooke_t0(model.kn, &inp);
+    timestep::check_dt(params.dt, t0, 18, model.gamma_n).map_err(|e| e.to_string())?;
     params.sort_every = 20;
     // jamflow's default Verlet skin (0.1 d, as for a case without `contact.skin`); the LAMMPS
     // anchor input uses 0.2 mm. The skin changes the cost, not the physics.
