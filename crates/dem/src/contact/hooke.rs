@@ -79,7 +79,7 @@ impl ContactModel for HookeHistory {
         let [delx, dely, delz] = k.del;
         let r = k.rsq.sqrt();
         let rinv = 1.0 / r;
-        let rsqinv = 1.0 / k.rsq;
+        let rsqinv = rinv * rinv;
         let radsum = k.radi + k.radj;
 
         // relative translational velocity
@@ -115,7 +115,8 @@ impl ContactModel for HookeHistory {
             shear[1] += vtr2 * dt;
             shear[2] += vtr3 * dt;
         }
-        let shrmag = (shear[0] * shear[0] + shear[1] * shear[1] + shear[2] * shear[2]).sqrt();
+        // LAMMPS tests |shear| != 0; the squared magnitude is zero exactly when |shear| is
+        let shrmag2 = shear[0] * shear[0] + shear[1] * shear[1] + shear[2] * shear[2];
 
         // rotate shear displacements onto the tangent plane
         let mut rsht = shear[0] * delx + shear[1] * dely + shear[2] * delz;
@@ -132,11 +133,12 @@ impl ContactModel for HookeHistory {
         let mut fs3 = -(self.kt * shear[2] + meff * gammat * vtr3);
 
         // rescale frictional displacements and forces if needed
-        let fs = (fs1 * fs1 + fs2 * fs2 + fs3 * fs3).sqrt();
+        // compare squares; the square root is only needed when the cap acts
+        let fs2sum = fs1 * fs1 + fs2 * fs2 + fs3 * fs3;
         let fnmax = self.mu * (ccel * r).abs();
-        if fs > fnmax {
-            if shrmag != 0.0 {
-                let ratio = fnmax / fs;
+        if fs2sum > fnmax * fnmax {
+            if shrmag2 != 0.0 {
+                let ratio = fnmax / fs2sum.sqrt();
                 let c = meff * gammat / self.kt;
                 shear[0] = ratio * (shear[0] + c * vtr1) - c * vtr1;
                 shear[1] = ratio * (shear[1] + c * vtr2) - c * vtr2;
