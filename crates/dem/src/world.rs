@@ -959,22 +959,28 @@ fn kick_drift(
         .zip(w.iter_mut())
         .zip(f.iter().zip(t.iter()))
         .zip(coef.iter().zip(x0.iter()));
-    for ((((x, v), w), (f, t)), (&[dtfm, dtirotate], x0)) in it {
-        v[0] += dtfm * f[0];
-        v[1] += dtfm * f[1];
-        v[2] += dtfm * f[2];
+    for ((((x, v), w), (f, t)), (&c, x0)) in it {
+        half_kick(v, w, f, t, c);
         x[0] += dt * v[0];
         x[1] += dt * v[1];
         x[2] += dt * v[2];
-        w[0] += dtirotate * t[0];
-        w[1] += dtirotate * t[1];
-        w[2] += dtirotate * t[2];
         let d = (x[0] - x0[0]) * (x[0] - x0[0])
             + (x[1] - x0[1]) * (x[1] - x0[1])
             + (x[2] - x0[2]) * (x[2] - x0[2]);
         maxd = maxd.max(d);
     }
     maxd
+}
+
+/// v += (Δt/2) F/m and ω += (Δt/2) T/I with the precomputed coefficients `[dtfm, dtirotate]`.
+#[inline(always)]
+fn half_kick(v: &mut V3, w: &mut V3, f: &V3, t: &V3, [dtfm, dtirotate]: [f64; 2]) {
+    v[0] += dtfm * f[0];
+    v[1] += dtfm * f[1];
+    v[2] += dtfm * f[2];
+    w[0] += dtirotate * t[0];
+    w[1] += dtirotate * t[1];
+    w[2] += dtirotate * t[2];
 }
 
 /// Second half kick (final_integrate); returns a sum of the velocities whose finiteness tells
@@ -987,13 +993,8 @@ fn kick(v: &mut [V3], w: &mut [V3], f: &[V3], t: &[V3], coef: &[[f64; 2]]) -> f6
         .zip(w.iter_mut())
         .zip(f.iter().zip(t.iter()))
         .zip(coef.iter());
-    for (((v, w), (f, t)), &[dtfm, dtirotate]) in it {
-        v[0] += dtfm * f[0];
-        v[1] += dtfm * f[1];
-        v[2] += dtfm * f[2];
-        w[0] += dtirotate * t[0];
-        w[1] += dtirotate * t[1];
-        w[2] += dtirotate * t[2];
+    for (((v, w), (f, t)), &c) in it {
+        half_kick(v, w, f, t, c);
         acc += v[0] + v[1] + v[2] + (w[0] + w[1] + w[2]);
     }
     acc
