@@ -102,3 +102,73 @@ fn held_spheres_never_move_and_collide_like_fixed_ones() {
     assert!(v_fixed[0] < 0.0, "the moving sphere rebounded");
     let _ = (x_fixed, f_h);
 }
+
+#[test]
+fn non_finite_external_force_stops_the_run_naming_particle_step_and_quantity() {
+    use jamflow_dem::validate::{open_params, RHO};
+    use jamflow_dem::{DemError, DemWorld, HookeHistory, Particles, State};
+    let mut p = Particles::default();
+    p.push(7, [0.0; 3], [0.0; 3], [0.0; 3], 0.5e-3, RHO, State::Moving);
+    p.push(
+        8,
+        [0.002, 0.0, 0.0],
+        [0.0; 3],
+        [0.0; 3],
+        0.5e-3,
+        RHO,
+        State::Moving,
+    );
+    let mut w = DemWorld::new(
+        open_params(1e-6, [-0.01; 3], [0.01; 3]),
+        HookeHistory::paper_table1(),
+        p,
+        1,
+    );
+    w.run(5).unwrap();
+    let i = w.index_of_ids()[&8];
+    w.state.p.f_ext[i] = [f64::NAN, 0.0, 0.0];
+    match w.step() {
+        Err(DemError::NonFinite {
+            step, id, quantity, ..
+        }) => {
+            assert_eq!((step, id), (6, 8));
+            assert_eq!(quantity, "velocity");
+        }
+        other => panic!("expected a non-finite error, got {other:?}"),
+    }
+}
+
+#[test]
+fn particle_leaving_through_an_open_face_is_reported_as_escaped() {
+    use jamflow_dem::validate::{open_params, RHO};
+    use jamflow_dem::{DemError, DemWorld, HookeHistory, Particles, State};
+    let mut p = Particles::default();
+    p.push(
+        3,
+        [0.0095, 0.0, 0.0],
+        [1.0, 0.0, 0.0],
+        [0.0; 3],
+        0.5e-3,
+        RHO,
+        State::Moving,
+    );
+    let mut params = open_params(1e-6, [-0.01; 3], [0.01; 3]);
+    params.skin = 1e-4;
+    params.escape_margin = 0.0;
+    let mut w = DemWorld::new(params, HookeHistory::paper_table1(), p, 1);
+    let err = (0..2000)
+        .find_map(|_| w.step().err())
+        .expect("the particle must be caught leaving");
+    match err {
+        DemError::Escaped {
+            id, axis, coord, ..
+        } => {
+            assert_eq!((id, axis), (3, 'x'));
+            assert!(
+                coord > 0.01 && coord < 0.01 + 1e-4,
+                "caught within half a skin: {coord}"
+            );
+        }
+        other => panic!("expected an escape, got {other:?}"),
+    }
+}
