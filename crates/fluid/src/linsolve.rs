@@ -1,0 +1,620 @@
+//! Linear solvers on 7-point (or fewer) stencil matrices: DIC-preconditioned CG for the SPD
+//! pressure equation and Jacobi-preconditioned BiCGStab for the momentum equations.
+//!
+//! Both return [`SolveStats`] with the residual history; non-convergence is an error
+//! ([`SolveError`]) that carries the history, so a run stops instead of continuing on garbage.
+//!
+//! Residual norm (as OpenFOAM, so that tolerances compare with the anchor case):
+//! `|b − A x|₁ / normFactor`, `normFactor = Σ|A x − A x̄| + Σ|b − A x̄| + 1e-20`, x̄ the mean of x.
+
+/// "No neighbour" marker in [`Stencil::nb`].
+pub const NONE: u32 = u32::MAX;
+
+/// Sparse matrix with at most six off-diagonal entries per row.
+#[derive(Debug, Clone, Default)]
+pub struct Stencil {
+    pub diag: Vec<f64>,
+    pub nb: Vec<[u32; 6]>,
+    pub coef: Vec<[f64; 6]>,
+}
+
+impl Stencil {
+    pub fn new(n: usize) -> Self {
+        Stencil { diag: vec![0.0; n], nb: vec![[NONE; 6]; n], coef: vec![[0.0; 6]; n] }
+    }
+    pub fn len(&self) -> usize {
+        self.diag.len()
+    }
+    pub fn is_empty(&self) -> bool {
+        self.diag.is_empty()
+    }
+    /// Reset row `i` to the identity row.
+    pub fn identity_row(&mut self, i: usize) {
+        self.diag[i] = 1.0;
+        self.nb[i] = [NONE; 6];
+        self.coef[i] = [0.0; 6];
+    }
+    /// y = A x
+    pub fn apply(&self, x: &[f64], y: &mut [f64]) {
+        for i in 0..self.diag.len() {
+            let mut s = self.diag[i] * x[i];
+            let nb = &self.nb[i];
+            let c = &self.coef[i];
+            for q in 0..6 {
+                if nb[q] != NONE {
+                    s += c[q] * x[nb[q] as usize];
+                }
+            }
+            y[i] = s;
+        }
+    }
+    /// Σ_j A_ij (row sums), used by the normalisation.
+    fn row_sums(&self) -> Vec<f64> {
+        (0..self.len())
+            .map(|i| self.diag[i] + (0..6).filter(|&q| self.nb[i][q] != NONE).map(|q| self.coef[i][q]).sum::<f64>())
+            .collect()
+    }
+}
+
+/// Iterations and residuals of one solve.
+#[derive(Debug, Clone, Default, serde::Serialize)]
+pub struct SolveStats {
+    pub iterations: usize,
+    pub initial_residual: f64,
+    pub final_residual: f64,
+    /// Normalised residual after every iteration (index 0 = initial).
+    #[serde(skip)]
+    pub history: Vec<f64>,
+}
+
+/// A solve that did not reach its tolerance.
+#[derive(Debug, Clone, thiserror::Error)]
+#[error("{solver} did not converge in {iterations} iterations: residual {final_residual:.3e} > tolerance {tolerance:.3e} (history: {history_short})")]
+pub struct SolveError {
+    pub solver: &'static str,
+    pub iterations: usize,
+    pub final_residual: f64,
+    pub tolerance: f64,
+    pub history: Vec<f64>,
+    pub history_short: String,
+}
+
+fn fail(solver: &'static str, it: usize, tol: f64, history: Vec<f64>) -> SolveError {
+    let n = history.len();
+    let pick: Vec<String> = history
+        .iter()
+        .enumerate()
+        .filter(|(i, _)| *i < 3 || *i + 3 >= n || i % (n / 8).max(1) == 0)
+        .map(|(i, r)| format!("{i}:{r:.2e}"))
+        .collect();
+    SolveError {
+        solver,
+        iterations: it,
+        final_residual: *history.last().unwrap_or(&f64::NAN),
+        tolerance: tol,
+        history_short: pick.join(" "),
+        history,
+    }
+}
+
+/// Tolerances of a solve: converged when the normalised residual ≤ `tol` or ≤ `rel_tol` × initial,
+/// and (if set) the plain residual sum Σ|r| ≤ `abs_sum_tol`.
+#[derive(Debug, Clone, Copy)]
+pub struct Tolerance {
+    pub tol: f64,
+    pub rel_tol: f64,
+    pub max_iter: usize,
+    pub abs_sum_tol: Option<f64>,
+}
+
+fn norm_factor(a: &Stencil, x: &[f64], b: &[f64], ax: &[f64], rs: &[f64]) -> f64 {
+    let n = x.len().max(1);
+    let xm = x.iter().sum::<f64>() / n as f64;
+    let mut s = 1e-20;
+    for i in 0..x.len() {
+        let axr = rs[i] * xm;
+        s += (ax[i] - axr).abs() + (b[i] - axr).abs();
+    }
+    let _ = a;
+    s
+}
+
+fn sum_abs(v: &[f64]) -> f64 {
+    v.iter().map(|x| x.abs()).sum()
+}
+
+fn dotp(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+/// Diagonal-incomplete-Cholesky preconditioner (as OpenFOAM's DIC) for a symmetric stencil.
+pub struct Dic {
+    rd: Vec<f64>,
+}
+
+impl Dic {
+    pub fn new(a: &Stencil) -> Self {
+        let n = a.len();
+        let mut d = a.diag.clone();
+        for i in 0..n {
+            let di = d[i];
+            let inv = if di.abs() > 0.0 { 1.0 / di } else { 1.0 };
+            for q in 0..6 {
+                let j = a.nb[i][q];
+                if j != NONE && (j as usize) > i {
+                    let c = a.coef[i][q];
+                    d[j as usize] -= c * c * inv;
+                }
+            }
+        }
+        let rd = d.iter().map(|&v| if v.abs() > 1e-300 { 1.0 / v } else { 1.0 }).collect();
+        Dic { rd }
+    }
+    /// z = M⁻¹ r
+    pub fn apply(&self, a: &Stencil, r: &[f64], z: &mut [f64]) {
+        let n = a.len();
+        z.copy_from_slice(r);
+        for i in 0..n {
+            z[i] *= self.rd[i];
+            let zi = z[i];
+            for q in 0..6 {
+                let j = a.nb[i][q];
+                if j != NONE && (j as usize) > i {
+                    z[j as usize] -= a.coef[i][q] * zi;
+                }
+            }
+        }
+        for i in (0..n).rev() {
+            let mut s = 0.0;
+            for q in 0..6 {
+                let j = a.nb[i][q];
+                if j != NONE && (j as usize) > i {
+                    s += a.coef[i][q] * z[j as usize];
+                }
+            }
+            z[i] -= self.rd[i] * s;
+        }
+    }
+}
+
+/// Preconditioned conjugate gradient with DIC. `x` holds the initial guess and the result.
+pub fn pcg(a: &Stencil, b: &[f64], x: &mut [f64], tol: Tolerance) -> Result<SolveStats, SolveError> {
+    let n = a.len();
+    let rs = a.row_sums();
+    let mut r = vec![0.0; n];
+    a.apply(x, &mut r);
+    let nf = norm_factor(a, x, b, &r, &rs);
+    for i in 0..n {
+        r[i] = b[i] - r[i];
+    }
+    let mut res = sum_abs(&r) / nf;
+    let mut history = vec![res];
+    let r0 = res;
+    let done = |res: f64, r: &[f64]| {
+        (res <= tol.tol || res <= tol.rel_tol * r0) && tol.abs_sum_tol.map(|t| sum_abs(r) <= t).unwrap_or(true)
+    };
+    if done(res, &r) {
+        return Ok(SolveStats { iterations: 0, initial_residual: r0, final_residual: res, history });
+    }
+    let pre = Dic::new(a);
+    let mut z = vec![0.0; n];
+    let mut p = vec![0.0; n];
+    let mut q = vec![0.0; n];
+    let mut rho_old = 1.0;
+    for it in 1..=tol.max_iter {
+        pre.apply(a, &r, &mut z);
+        let rho = dotp(&r, &z);
+        if it == 1 {
+            p.copy_from_slice(&z);
+        } else {
+            let beta = rho / rho_old;
+            for i in 0..n {
+                p[i] = z[i] + beta * p[i];
+            }
+        }
+        a.apply(&p, &mut q);
+        let pq = dotp(&p, &q);
+        if pq == 0.0 || !pq.is_finite() {
+            return Err(fail("PCG", it, tol.tol, history));
+        }
+        let alpha = rho / pq;
+        for i in 0..n {
+            x[i] += alpha * p[i];
+            r[i] -= alpha * q[i];
+        }
+        rho_old = rho;
+        res = sum_abs(&r) / nf;
+        history.push(res);
+        if !res.is_finite() {
+            return Err(fail("PCG", it, tol.tol, history));
+        }
+        if done(res, &r) {
+            return Ok(SolveStats { iterations: it, initial_residual: r0, final_residual: res, history });
+        }
+    }
+    Err(fail("PCG", tol.max_iter, tol.tol, history))
+}
+
+/// Jacobi-preconditioned BiCGStab for a general (non-symmetric) stencil.
+pub fn bicgstab(a: &Stencil, b: &[f64], x: &mut [f64], tol: Tolerance) -> Result<SolveStats, SolveError> {
+    let n = a.len();
+    let rs = a.row_sums();
+    let mut r = vec![0.0; n];
+    a.apply(x, &mut r);
+    let nf = norm_factor(a, x, b, &r, &rs);
+    for i in 0..n {
+        r[i] = b[i] - r[i];
+    }
+    let mut res = sum_abs(&r) / nf;
+    let r0n = res;
+    let mut history = vec![res];
+    if res <= tol.tol || res <= tol.rel_tol * r0n {
+        return Ok(SolveStats { iterations: 0, initial_residual: r0n, final_residual: res, history });
+    }
+    let dinv: Vec<f64> = a.diag.iter().map(|&d| if d != 0.0 { 1.0 / d } else { 1.0 }).collect();
+    let rhat = r.clone();
+    let (mut rho, mut alpha, mut omega) = (1.0, 1.0, 1.0);
+    let mut v = vec![0.0; n];
+    let mut p = vec![0.0; n];
+    let mut y = vec![0.0; n];
+    let mut s = vec![0.0; n];
+    let mut zz = vec![0.0; n];
+    let mut t = vec![0.0; n];
+    for it in 1..=tol.max_iter {
+        let rho_new = dotp(&rhat, &r);
+        if rho_new == 0.0 || !rho_new.is_finite() {
+            return Err(fail("BiCGStab", it, tol.tol, history));
+        }
+        let beta = (rho_new / rho) * (alpha / omega);
+        rho = rho_new;
+        for i in 0..n {
+            p[i] = r[i] + beta * (p[i] - omega * v[i]);
+            y[i] = dinv[i] * p[i];
+        }
+        a.apply(&y, &mut v);
+        let rv = dotp(&rhat, &v);
+        if rv == 0.0 {
+            return Err(fail("BiCGStab", it, tol.tol, history));
+        }
+        alpha = rho / rv;
+        for i in 0..n {
+            s[i] = r[i] - alpha * v[i];
+        }
+        let sres = sum_abs(&s) / nf;
+        if sres <= tol.tol || sres <= tol.rel_tol * r0n {
+            for i in 0..n {
+                x[i] += alpha * y[i];
+            }
+            history.push(sres);
+            return Ok(SolveStats { iterations: it, initial_residual: r0n, final_residual: sres, history });
+        }
+        for i in 0..n {
+            zz[i] = dinv[i] * s[i];
+        }
+        a.apply(&zz, &mut t);
+        let tt = dotp(&t, &t);
+        omega = if tt > 0.0 { dotp(&t, &s) / tt } else { 0.0 };
+        for i in 0..n {
+            x[i] += alpha * y[i] + omega * zz[i];
+            r[i] = s[i] - omega * t[i];
+        }
+        res = sum_abs(&r) / nf;
+        history.push(res);
+        if !res.is_finite() || omega == 0.0 {
+            return Err(fail("BiCGStab", it, tol.tol, history));
+        }
+        if res <= tol.tol || res <= tol.rel_tol * r0n {
+            return Ok(SolveStats { iterations: it, initial_residual: r0n, final_residual: res, history });
+        }
+    }
+    Err(fail("BiCGStab", tol.max_iter, tol.tol, history))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// 3-D Poisson matrix (Dirichlet on all sides) on an n³ grid.
+    fn poisson(n: usize) -> Stencil {
+        let mut a = Stencil::new(n * n * n);
+        for k in 0..n {
+            for j in 0..n {
+                for i in 0..n {
+                    let id = i + n * (j + n * k);
+                    a.diag[id] = 6.0;
+                    let mut q = 0;
+                    for (di, dj, dk) in [(-1i64, 0i64, 0i64), (1, 0, 0), (0, -1, 0), (0, 1, 0), (0, 0, -1), (0, 0, 1)] {
+                        let (ii, jj, kk) = (i as i64 + di, j as i64 + dj, k as i64 + dk);
+                        if ii >= 0 && jj >= 0 && kk >= 0 && ii < n as i64 && jj < n as i64 && kk < n as i64 {
+                            a.nb[id][q] = (ii as usize + n * (jj as usize + n * kk as usize)) as u32;
+                            a.coef[id][q] = -1.0;
+                            q += 1;
+                        }
+                    }
+                }
+            }
+        }
+        a
+    }
+
+    #[test]
+    fn pcg_dic_solves_poisson_to_tolerance() {
+        let a = poisson(12);
+        let xe: Vec<f64> = (0..a.len()).map(|i| ((i * 37) % 11) as f64 - 5.0).collect();
+        let mut b = vec![0.0; a.len()];
+        a.apply(&xe, &mut b);
+        let mut x = vec![0.0; a.len()];
+        let st = pcg(&a, &b, &mut x, Tolerance { tol: 1e-12, rel_tol: 0.0, max_iter: 500, abs_sum_tol: None }).unwrap();
+        let err = x.iter().zip(&xe).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+        assert!(err < 1e-8, "err {err}");
+        assert!(st.iterations < 60, "DIC should need far fewer than n iterations: {}", st.iterations);
+        assert_eq!(st.history.len(), st.iterations + 1);
+    }
+
+    #[test]
+    fn bicgstab_solves_nonsymmetric_convection_diffusion() {
+        let mut a = poisson(10);
+        for i in 0..a.len() {
+            a.diag[i] += 1.0;
+            for q in 0..6 {
+                if a.nb[i][q] != NONE {
+                    a.coef[i][q] *= 1.0 + 0.4 * (q as f64 - 2.5) / 2.5;
+                }
+            }
+        }
+        let xe: Vec<f64> = (0..a.len()).map(|i| (i as f64 * 0.1).sin()).collect();
+        let mut b = vec![0.0; a.len()];
+        a.apply(&xe, &mut b);
+        let mut x = vec![0.0; a.len()];
+        bicgstab(&a, &b, &mut x, Tolerance { tol: 1e-12, rel_tol: 0.0, max_iter: 500, abs_sum_tol: None }).unwrap();
+        let err = x.iter().zip(&xe).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+        assert!(err < 1e-8, "err {err}");
+    }
+
+    #[test]
+    fn non_convergence_returns_error_with_history() {
+        let a = poisson(10);
+        let b = vec![1.0; a.len()];
+        let mut x = vec![0.0; a.len()];
+        let e = pcg(&a, &b, &mut x, Tolerance { tol: 1e-14, rel_tol: 0.0, max_iter: 3, abs_sum_tol: None }).unwrap_err();
+        assert_eq!(e.history.len(), 4);
+        assert!(e.final_residual > 1e-14);
+        assert!(e.to_string().contains("did not converge"));
+    }
+}
+
+/// Aggregation multigrid preconditioner for a symmetric stencil on a structured grid:
+/// 2 × 2 × 2 cell blocks are aggregated (piecewise-constant prolongation P), coarse matrices are
+/// the Galerkin products Pᵀ A P (again ≤ 7-point), smoothing is one forward Gauss–Seidel sweep
+/// before and one backward sweep after the coarse correction (so the V-cycle is symmetric and
+/// usable inside CG); the coarse correction is scaled by `over` (over-correction of unsmoothed
+/// aggregation). The coarsest level (≤ 64 rows) gets 40 symmetric Gauss–Seidel sweeps.
+pub struct Multigrid {
+    levels: Vec<(Stencil, Vec<u32>)>,
+    over: f64,
+}
+
+fn gs_sweep(a: &Stencil, b: &[f64], x: &mut [f64], forward: bool) {
+    let n = a.len();
+    let mut body = |i: usize| {
+        let mut s = b[i];
+        for q in 0..6 {
+            let j = a.nb[i][q];
+            if j != NONE {
+                s -= a.coef[i][q] * x[j as usize];
+            }
+        }
+        x[i] = s / a.diag[i];
+    };
+    if forward {
+        (0..n).for_each(&mut body);
+    } else {
+        (0..n).rev().for_each(&mut body);
+    }
+}
+
+impl Multigrid {
+    /// `coords[i]` = structured (i, j, k) of row i; `dims` = grid dimensions.
+    pub fn new(a: &Stencil, coords: &[[u32; 3]], dims: [usize; 3]) -> Self {
+        let mut levels: Vec<(Stencil, Vec<u32>)> = Vec::new();
+        let mut cur = a.clone();
+        let mut cc: Vec<[u32; 3]> = coords.to_vec();
+        let mut d = dims;
+        while cur.len() > 64 && levels.len() < 12 {
+            let dc = [d[0].div_ceil(2), d[1].div_ceil(2), d[2].div_ceil(2)];
+            let mut map = vec![NONE; dc[0] * dc[1] * dc[2]];
+            let mut agg = vec![0u32; cur.len()];
+            let mut ncoords = Vec::new();
+            for (i, c) in cc.iter().enumerate() {
+                let b = [c[0] / 2, c[1] / 2, c[2] / 2];
+                let key = b[0] as usize + dc[0] * (b[1] as usize + dc[1] * b[2] as usize);
+                if map[key] == NONE {
+                    map[key] = ncoords.len() as u32;
+                    ncoords.push(b);
+                }
+                agg[i] = map[key];
+            }
+            let nc = ncoords.len();
+            if nc * 2 > cur.len() {
+                break; // coarsening stalls
+            }
+            let mut coarse = Stencil::new(nc);
+            for i in 0..cur.len() {
+                let ic = agg[i] as usize;
+                coarse.diag[ic] += cur.diag[i];
+                for q in 0..6 {
+                    let j = cur.nb[i][q];
+                    if j == NONE {
+                        continue;
+                    }
+                    let jc = agg[j as usize];
+                    let c = cur.coef[i][q];
+                    if jc as usize == ic {
+                        coarse.diag[ic] += c;
+                    } else {
+                        let slot = (0..6).find(|&s| coarse.nb[ic][s] == jc || coarse.nb[ic][s] == NONE).unwrap_or(5);
+                        coarse.nb[ic][slot] = jc;
+                        coarse.coef[ic][slot] += c;
+                    }
+                }
+            }
+            levels.push((std::mem::replace(&mut cur, coarse), agg));
+            cc = ncoords;
+            d = dc;
+        }
+        levels.push((cur, Vec::new()));
+        Multigrid { levels, over: 1.6 }
+    }
+
+    pub fn n_levels(&self) -> usize {
+        self.levels.len()
+    }
+
+    fn vcycle(&self, l: usize, b: &[f64], x: &mut [f64]) {
+        let (a, agg) = &self.levels[l];
+        x.iter_mut().for_each(|v| *v = 0.0);
+        if l + 1 == self.levels.len() {
+            for _ in 0..20 {
+                gs_sweep(a, b, x, true);
+                gs_sweep(a, b, x, false);
+            }
+            return;
+        }
+        gs_sweep(a, b, x, true);
+        let mut r = vec![0.0; a.len()];
+        a.apply(x, &mut r);
+        let nc = self.levels[l + 1].0.len();
+        let mut bc = vec![0.0; nc];
+        for i in 0..a.len() {
+            bc[agg[i] as usize] += b[i] - r[i];
+        }
+        let mut xc = vec![0.0; nc];
+        self.vcycle(l + 1, &bc, &mut xc);
+        for i in 0..a.len() {
+            x[i] += self.over * xc[agg[i] as usize];
+        }
+        gs_sweep(a, b, x, false);
+    }
+
+    /// z = M⁻¹ r (one V-cycle).
+    pub fn apply(&self, r: &[f64], z: &mut [f64]) {
+        self.vcycle(0, r, z);
+    }
+}
+
+/// Preconditioner choice for [`pcg_with`].
+pub enum Precond<'a> {
+    Dic,
+    Multigrid(&'a Multigrid),
+}
+
+/// Preconditioned CG with the chosen preconditioner.
+pub fn pcg_with(a: &Stencil, b: &[f64], x: &mut [f64], tol: Tolerance, pre: Precond) -> Result<SolveStats, SolveError> {
+    match pre {
+        Precond::Dic => pcg(a, b, x, tol),
+        Precond::Multigrid(mg) => pcg_generic(a, b, x, tol, |r, z| mg.apply(r, z)),
+    }
+}
+
+fn pcg_generic<F: Fn(&[f64], &mut [f64])>(a: &Stencil, b: &[f64], x: &mut [f64], tol: Tolerance, pre: F) -> Result<SolveStats, SolveError> {
+    let n = a.len();
+    let rs = a.row_sums();
+    let mut r = vec![0.0; n];
+    a.apply(x, &mut r);
+    let nf = norm_factor(a, x, b, &r, &rs);
+    for i in 0..n {
+        r[i] = b[i] - r[i];
+    }
+    let mut res = sum_abs(&r) / nf;
+    let mut history = vec![res];
+    let r0 = res;
+    let done = |res: f64, r: &[f64]| {
+        (res <= tol.tol || res <= tol.rel_tol * r0) && tol.abs_sum_tol.map(|t| sum_abs(r) <= t).unwrap_or(true)
+    };
+    if done(res, &r) {
+        return Ok(SolveStats { iterations: 0, initial_residual: r0, final_residual: res, history });
+    }
+    let mut z = vec![0.0; n];
+    let mut p = vec![0.0; n];
+    let mut q = vec![0.0; n];
+    let mut rho_old = 1.0;
+    for it in 1..=tol.max_iter {
+        pre(&r, &mut z);
+        let rho = dotp(&r, &z);
+        if it == 1 {
+            p.copy_from_slice(&z);
+        } else {
+            let beta = rho / rho_old;
+            for i in 0..n {
+                p[i] = z[i] + beta * p[i];
+            }
+        }
+        a.apply(&p, &mut q);
+        let pq = dotp(&p, &q);
+        if pq == 0.0 || !pq.is_finite() {
+            return Err(fail("PCG-MG", it, tol.tol, history));
+        }
+        let alpha = rho / pq;
+        for i in 0..n {
+            x[i] += alpha * p[i];
+            r[i] -= alpha * q[i];
+        }
+        rho_old = rho;
+        res = sum_abs(&r) / nf;
+        history.push(res);
+        if !res.is_finite() {
+            return Err(fail("PCG-MG", it, tol.tol, history));
+        }
+        if done(res, &r) {
+            return Ok(SolveStats { iterations: it, initial_residual: r0, final_residual: res, history });
+        }
+    }
+    Err(fail("PCG-MG", tol.max_iter, tol.tol, history))
+}
+
+#[cfg(test)]
+mod mg_tests {
+    use super::*;
+
+    #[test]
+    fn multigrid_pcg_converges_in_few_iterations_independent_of_size() {
+        let mut its = Vec::new();
+        for n in [16usize, 32] {
+            let mut a = Stencil::new(n * n * n);
+            let mut coords = Vec::new();
+            for k in 0..n {
+                for j in 0..n {
+                    for i in 0..n {
+                        let id = i + n * (j + n * k);
+                        coords.push([i as u32, j as u32, k as u32]);
+                        a.diag[id] = if i == 0 { 1.0 } else { 0.0 }; // Dirichlet-ish at x = 0
+                        let mut q = 0;
+                        for (di, dj, dk) in [(-1i64, 0i64, 0i64), (1, 0, 0), (0, -1, 0), (0, 1, 0), (0, 0, -1), (0, 0, 1)] {
+                            let (ii, jj, kk) = (i as i64 + di, j as i64 + dj, k as i64 + dk);
+                            if ii >= 0 && jj >= 0 && kk >= 0 && ii < n as i64 && jj < n as i64 && kk < n as i64 {
+                                a.nb[id][q] = (ii as usize + n * (jj as usize + n * kk as usize)) as u32;
+                                a.coef[id][q] = -1.0;
+                                a.diag[id] += 1.0;
+                                q += 1;
+                            }
+                        }
+                    }
+                }
+            }
+            let xe: Vec<f64> = (0..a.len()).map(|i| ((i * 7919) % 101) as f64 / 50.0 - 1.0).collect();
+            let mut b = vec![0.0; a.len()];
+            a.apply(&xe, &mut b);
+            let mut x = vec![0.0; a.len()];
+            let coords_ref = &coords;
+            let mg = Multigrid::new(&a, coords_ref, [n, n, n]);
+            let st = pcg_with(&a, &b, &mut x, Tolerance { tol: 1e-10, rel_tol: 0.0, max_iter: 500, abs_sum_tol: None }, Precond::Multigrid(&mg)).unwrap();
+            let err = x.iter().zip(&xe).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+            assert!(err < 1e-6, "n {n}: err {err}");
+            let mut x2 = vec![0.0; a.len()];
+            let st2 = pcg(&a, &b, &mut x2, Tolerance { tol: 1e-10, rel_tol: 0.0, max_iter: 2000, abs_sum_tol: None }).unwrap();
+            assert!(st.iterations < st2.iterations, "MG {} vs DIC {}", st.iterations, st2.iterations);
+            its.push(st.iterations);
+        }
+        assert!(its[1] <= 2 * its[0], "iterations grow too fast with size: {its:?}");
+    }
+}

@@ -1,0 +1,867 @@
+//! The VANS solver on a staggered (MAC) grid: PISO with implicit viscous terms and linearised
+//! (Picard) convection; φ_f, the solid flux φ_s U_s, the drag source and body forces all enter
+//! the face fluxes of the pressure equation. See `docs/fluid.md` for the equations.
+
+use jamflow_geom::{CutCells, CutGrid, Solid};
+
+use crate::config::{Bc, Convection, FluidConfig, InletConfig, InletProfile};
+use crate::grid::Grid;
+use crate::linsolve::{bicgstab, pcg_with, Multigrid, Precond, Stencil, Tolerance, NONE};
+use crate::profile;
+use crate::FluidError;
+
+const WALL: u32 = u32::MAX - 1;
+const NEUMANN: u32 = u32::MAX - 2;
+
+/// Fields the coupling fills before each [`FluidSolver::step`] (cell-centred, index [`Grid::cell`]).
+#[derive(Debug, Clone)]
+pub struct CouplingInputs {
+    /// Fluid volume fraction φ_f (0 < φ_f ≤ 1; the caller applies the φ_s cap). Default 1.
+    pub phi_f: Vec<f64>,
+    /// Solid velocity U_s (m/s). Default 0.
+    pub u_s: [Vec<f64>; 3],
+    /// Explicit force density on the fluid S_drag (N/m³), i.e. −(1/V_c) Σ F_drag,i after smoothing. Default 0.
+    pub force: [Vec<f64>; 3],
+}
+
+/// What one step did.
+#[derive(Debug, Clone, Default, serde::Serialize)]
+pub struct StepStats {
+    pub step: usize,
+    pub time: f64,
+    pub courant: f64,
+    pub u_iterations: [usize; 3],
+    pub p_iterations: Vec<usize>,
+    pub p_residuals: Vec<f64>,
+    /// |in − out| / inflow of the volume flux φ_f U_f through the domain boundary.
+    pub mass_imbalance: f64,
+    /// Volume inflow (m³/s).
+    pub inflow: f64,
+    /// max over cells of |∇·(φ_s U_s + φ_f U_f)| V_c divided by the reference flux.
+    pub max_divergence: f64,
+}
+
+struct FaceSet {
+    fixed: Vec<bool>,
+    open: Vec<f64>,
+    nb: Vec<[u32; 6]>,
+    dist: Vec<[f64; 6]>,
+    lo: Vec<u32>,
+    hi: Vec<u32>,
+    /// Outlet pressure at this boundary face (NaN if none).
+    pb: Vec<f64>,
+    /// Compact row of each unknown face (NONE if fixed) and the face of each row.
+    row: Vec<u32>,
+    rows: Vec<u32>,
+}
+
+struct Inlet {
+    axis: usize,
+    sign: f64,
+    cfg: InletConfig,
+    faces: Vec<(usize, f64)>,
+}
+
+/// The fluid solver. Build with [`FluidSolver::new`], fill [`FluidSolver::inputs_mut`], call
+/// [`FluidSolver::step`].
+pub struct FluidSolver {
+    cfg: FluidConfig,
+    grid: Grid,
+    faces: [FaceSet; 3],
+    inlets: Vec<Inlet>,
+    volume_fraction: Vec<f64>,
+    active: Vec<bool>,
+    has_outlet: bool,
+    ref_cell: Option<usize>,
+    prow: Vec<u32>,
+    pcells: Vec<u32>,
+    pcoords: Vec<[u32; 3]>,
+    /// Low/high face of every cell per axis.
+    cfl: [Vec<u32>; 3],
+    cfh: [Vec<u32>; 3],
+    /// Cell-centred velocity per axis (work array, refreshed each step).
+    ucell: [Vec<f64>; 3],
+    /// Face velocities (normal component of U_f), per axis.
+    u: [Vec<f64>; 3],
+    p: Vec<f64>,
+    inputs: CouplingInputs,
+    time: f64,
+    step: usize,
+    mom: [Stencil; 3],
+    rhs: [Vec<f64>; 3],
+    phif: [Vec<f64>; 3],
+    pmat: Stencil,
+    prhs: Vec<f64>,
+    last: StepStats,
+}
+
+fn avg2(a: Option<f64>, b: Option<f64>) -> f64 {
+    match (a, b) {
+        (Some(x), Some(y)) => 0.5 * (x + y),
+        (Some(x), None) | (None, Some(x)) => x,
+        (None, None) => 0.0,
+    }
+}
+
+impl FluidSolver {
+    /// Validate the configuration and build grid, cut cells and boundary data.
+    pub fn new(cfg: FluidConfig) -> Result<Self, FluidError> {
+        cfg.validate()?;
+        let g = &cfg.grid;
+        let periodic: [bool; 3] = std::array::from_fn(|a| matches!(cfg.boundaries.get(a, 0), Bc::Periodic));
+        let grid = Grid {
+            n: g.cells,
+            origin: g.origin,
+            h: std::array::from_fn(|a| g.size[a] / g.cells[a] as f64),
+            periodic,
+        };
+        let solid: Option<Solid> = cfg.solid.as_ref().map(|s| s.expanded());
+        let cut = solid.as_ref().map(|s| {
+            CutCells::compute(
+                s,
+                CutGrid { origin: grid.origin, h: grid.h, n: grid.n },
+                cfg.numerics.cut_cell_samples,
+                cfg.numerics.cut_face_samples,
+            )
+        });
+        let volume_fraction = cut.as_ref().map(|c| c.volume.clone()).unwrap_or_else(|| vec![1.0; grid.ncells()]);
+        let theta_min = cfg.numerics.min_wall_fraction;
+        let sdf = |p: [f64; 3]| solid.as_ref().map(|s| s.distance(p)).unwrap_or(1.0);
+
+        let mut faces: Vec<FaceSet> = Vec::with_capacity(3);
+        let mut has_outlet = false;
+        for a in 0..3 {
+            let nfa = grid.nfaces(a);
+            let dims = grid.nf(a);
+            let mut fs = FaceSet {
+                fixed: vec![false; nfa],
+                open: vec![1.0; nfa],
+                nb: vec![[NONE; 6]; nfa],
+                dist: vec![[0.0; 6]; nfa],
+                lo: vec![NONE; nfa],
+                hi: vec![NONE; nfa],
+                pb: vec![f64::NAN; nfa],
+                row: vec![NONE; nfa],
+                rows: Vec::new(),
+            };
+            let cdims = CutGrid { origin: grid.origin, h: grid.h, n: grid.n }.face_dims(a);
+            for f in 0..nfa {
+                let idx = grid.face_ijk(a, f);
+                let (lo, hi) = grid.face_cells(a, idx);
+                fs.lo[f] = lo.map(|c| c as u32).unwrap_or(NONE);
+                fs.hi[f] = hi.map(|c| c as u32).unwrap_or(NONE);
+                if let Some(c) = &cut {
+                    fs.open[f] = c.face[a][idx[0] + cdims[0] * (idx[1] + cdims[1] * idx[2])];
+                    if sdf(grid.face_center(a, f)) <= 0.0 {
+                        fs.open[f] = 0.0;
+                    }
+                }
+                if fs.open[f] == 0.0 {
+                    fs.fixed[f] = true;
+                }
+                if lo.is_none() || hi.is_none() {
+                    let side = if lo.is_none() { 0 } else { 1 };
+                    match cfg.boundaries.get(a, side) {
+                        Bc::Outlet { pressure } => {
+                            if !fs.fixed[f] {
+                                fs.pb[f] = *pressure;
+                                has_outlet = true;
+                            }
+                        }
+                        _ => fs.fixed[f] = true,
+                    }
+                }
+            }
+            for f in 0..nfa {
+                if !fs.fixed[f] {
+                    fs.row[f] = fs.rows.len() as u32;
+                    fs.rows.push(f as u32);
+                }
+            }
+            // neighbours of unknown nodes
+            for f in 0..nfa {
+                if fs.fixed[f] {
+                    continue;
+                }
+                let idx = grid.face_ijk(a, f);
+                let pc = grid.face_center(a, f);
+                for d in 0..3 {
+                    for s in 0..2 {
+                        let slot = 2 * d + s;
+                        let mut j = idx;
+                        let in_range = if s == 0 {
+                            if idx[d] > 0 {
+                                j[d] -= 1;
+                                true
+                            } else if grid.periodic[d] {
+                                j[d] = dims[d] - 1;
+                                true
+                            } else {
+                                false
+                            }
+                        } else if idx[d] + 1 < dims[d] {
+                            j[d] += 1;
+                            true
+                        } else if grid.periodic[d] {
+                            j[d] = 0;
+                            true
+                        } else {
+                            false
+                        };
+                        let h = grid.h[d];
+                        if !in_range {
+                            let (code, dd) = match cfg.boundaries.get(d, s) {
+                                Bc::Wall | Bc::Inlet(_) if d != a => (WALL, 0.5 * h),
+                                _ => (NEUMANN, h),
+                            };
+                            fs.nb[f][slot] = code;
+                            fs.dist[f][slot] = dd;
+                            continue;
+                        }
+                        let m = grid.face(a, j);
+                        let pm = grid.face_center(a, m);
+                        let is_solid_node = solid.is_some() && sdf(pm) <= 0.0;
+                        if is_solid_node {
+                            // Embedded wall between P and m: bisection on the signed distance.
+                            let (mut t0, mut t1) = (0.0f64, 1.0f64);
+                            let mut dir = [0.0; 3];
+                            dir[d] = if s == 0 { -h } else { h };
+                            for _ in 0..40 {
+                                let tm = 0.5 * (t0 + t1);
+                                let q = [pc[0] + tm * dir[0], pc[1] + tm * dir[1], pc[2] + tm * dir[2]];
+                                if sdf(q) > 0.0 {
+                                    t0 = tm;
+                                } else {
+                                    t1 = tm;
+                                }
+                            }
+                            fs.nb[f][slot] = WALL;
+                            fs.dist[f][slot] = (0.5 * (t0 + t1)).max(theta_min) * h;
+                        } else {
+                            fs.nb[f][slot] = m as u32;
+                            fs.dist[f][slot] = h;
+                        }
+                    }
+                }
+            }
+            faces.push(fs);
+        }
+        let faces: [FaceSet; 3] = faces.try_into().map_err(|_| FluidError::Config("internal".into()))?;
+
+        // Inlets
+        let mut inlets = Vec::new();
+        for a in 0..3 {
+            for s in 0..2 {
+                if let Bc::Inlet(ic) = cfg.boundaries.get(a, s) {
+                    let (t1, t2) = ((a + 1) % 3, (a + 2) % 3);
+                    let (la, lb) = (g.size[t1], g.size[t2]);
+                    let (ha, hb) = (0.5 * la, 0.5 * lb);
+                    let mean_c = profile::duct_mean_coeff(ha, hb);
+                    let mut list = Vec::new();
+                    let dims = grid.nf(a);
+                    for k2 in 0..grid.n[t2] {
+                        for k1 in 0..grid.n[t1] {
+                            let mut idx = [0usize; 3];
+                            idx[a] = if s == 0 { 0 } else { dims[a] - 1 };
+                            idx[t1] = k1;
+                            idx[t2] = k2;
+                            let f = grid.face(a, idx);
+                            let y1 = -ha + k1 as f64 * grid.h[t1];
+                            let y2 = y1 + grid.h[t1];
+                            let z1 = -hb + k2 as f64 * grid.h[t2];
+                            let z2 = z1 + grid.h[t2];
+                            let shape = match ic.profile {
+                                InletProfile::Uniform => 1.0,
+                                InletProfile::ParabolaProduct => {
+                                    2.25 * profile::parabola_average(y1 / ha, y2 / ha) * profile::parabola_average(z1 / hb, z2 / hb)
+                                }
+                                InletProfile::SquareDuctExact => {
+                                    profile::duct_face_average_coeff(ha, hb, y1, y2, z1, z2) / mean_c
+                                }
+                            };
+                            if faces[a].open[f] > 0.0 {
+                                list.push((f, shape));
+                            }
+                        }
+                    }
+                    inlets.push(Inlet { axis: a, sign: if s == 0 { 1.0 } else { -1.0 }, cfg: ic.clone(), faces: list });
+                }
+            }
+        }
+
+        let nc = grid.ncells();
+        let mut active = vec![false; nc];
+        for (a, fs) in faces.iter().enumerate() {
+            for f in 0..grid.nfaces(a) {
+                if !fs.fixed[f] {
+                    for c in [fs.lo[f], fs.hi[f]] {
+                        if c != NONE {
+                            active[c as usize] = true;
+                        }
+                    }
+                }
+            }
+        }
+        let mut prow = vec![NONE; nc];
+        let mut pcells = Vec::new();
+        for c in 0..nc {
+            if active[c] {
+                prow[c] = pcells.len() as u32;
+                pcells.push(c as u32);
+            }
+        }
+        let ref_cell = if has_outlet || pcells.is_empty() { None } else { Some(0) };
+        let u: [Vec<f64>; 3] = std::array::from_fn(|a| vec![0.0; grid.nfaces(a)]);
+        let mut solver = FluidSolver {
+            inputs: CouplingInputs {
+                phi_f: vec![1.0; nc],
+                u_s: std::array::from_fn(|_| vec![0.0; nc]),
+                force: std::array::from_fn(|_| vec![0.0; nc]),
+            },
+            mom: std::array::from_fn(|a| Stencil::new(faces[a].rows.len())),
+            rhs: std::array::from_fn(|a| vec![0.0; faces[a].rows.len()]),
+            phif: std::array::from_fn(|a| vec![1.0; grid.nfaces(a)]),
+            pmat: Stencil::new(pcells.len()),
+            prhs: vec![0.0; pcells.len()],
+            pcoords: pcells.iter().map(|&c| { let q = grid.cell_ijk(c as usize); [q[0] as u32, q[1] as u32, q[2] as u32] }).collect(),
+            cfl: std::array::from_fn(|a| (0..nc).map(|c| grid.cell_faces(a, c).0 as u32).collect()),
+            cfh: std::array::from_fn(|a| (0..nc).map(|c| grid.cell_faces(a, c).1 as u32).collect()),
+            ucell: std::array::from_fn(|_| vec![0.0; nc]),
+            prow,
+            pcells,
+            p: vec![0.0; nc],
+            u,
+            cfg,
+            grid,
+            faces,
+            inlets,
+            volume_fraction,
+            active,
+            has_outlet,
+            ref_cell,
+            time: 0.0,
+            step: 0,
+            last: StepStats::default(),
+        };
+        solver.apply_inlets(0.0);
+        Ok(solver)
+    }
+
+    pub fn grid(&self) -> &Grid {
+        &self.grid
+    }
+    pub fn config(&self) -> &FluidConfig {
+        &self.cfg
+    }
+    pub fn time(&self) -> f64 {
+        self.time
+    }
+    pub fn step_count(&self) -> usize {
+        self.step
+    }
+    /// Face velocities normal to `axis` (index [`Grid::face`]).
+    pub fn face_velocity(&self, axis: usize) -> &[f64] {
+        &self.u[axis]
+    }
+    /// Mutable face velocities (for initial conditions); fixed (boundary/solid) faces are reset each step.
+    pub fn face_velocity_mut(&mut self, axis: usize) -> &mut [f64] {
+        &mut self.u[axis]
+    }
+    /// Open-area fraction of the faces normal to `axis` (0 = closed).
+    pub fn face_open_fraction(&self, axis: usize) -> &[f64] {
+        &self.faces[axis].open
+    }
+    /// Pressure p (Pa) at cell centres.
+    pub fn pressure(&self) -> &[f64] {
+        &self.p
+    }
+    /// Fluid volume fraction of each cell from the embedded geometry (cut fraction; 1 without solid).
+    pub fn cut_fraction(&self) -> &[f64] {
+        &self.volume_fraction
+    }
+    /// Cells that carry a pressure unknown.
+    pub fn active_cells(&self) -> &[bool] {
+        &self.active
+    }
+    pub fn inputs(&self) -> &CouplingInputs {
+        &self.inputs
+    }
+    /// The coupling's handle: fill φ_f, U_s and the force density before [`FluidSolver::step`].
+    pub fn inputs_mut(&mut self) -> &mut CouplingInputs {
+        &mut self.inputs
+    }
+    /// Statistics of the last step.
+    pub fn last_stats(&self) -> &StepStats {
+        &self.last
+    }
+    /// Mean inlet velocity of inlet `i` at time t (m/s).
+    pub fn inlet_mean(&self, i: usize, t: f64) -> Option<f64> {
+        self.inlets.get(i).map(|x| x.cfg.mean_at(t))
+    }
+    /// Open-area-weighted mean of the imposed normal velocity over inlet `i` (m/s).
+    pub fn inlet_imposed_mean(&self, i: usize) -> Option<f64> {
+        let inl = self.inlets.get(i)?;
+        let a = inl.axis;
+        let ar = self.grid.face_area(a);
+        let (mut q, mut s) = (0.0, 0.0);
+        for &(f, _) in &inl.faces {
+            q += self.faces[a].open[f] * ar * self.u[a][f] * inl.sign;
+            s += self.faces[a].open[f] * ar;
+        }
+        let (t1, t2) = ((a + 1) % 3, (a + 2) % 3);
+        let _ = s;
+        Some(q / (self.cfg.grid.size[t1] * self.cfg.grid.size[t2]))
+    }
+
+    /// Cell-centred fluid velocity (average of the two face values per axis).
+    pub fn cell_velocity(&self, c: usize) -> [f64; 3] {
+        std::array::from_fn(|a| {
+            let (l, h) = self.grid.cell_faces(a, c);
+            0.5 * (self.u[a][l] + self.u[a][h])
+        })
+    }
+
+    /// Set the fluid velocity at every free face from a function of position (initial condition).
+    pub fn set_velocity<F: Fn([f64; 3]) -> [f64; 3]>(&mut self, f: F) {
+        for a in 0..3 {
+            for i in 0..self.grid.nfaces(a) {
+                if !self.faces[a].fixed[i] {
+                    self.u[a][i] = f(self.grid.face_center(a, i))[a];
+                }
+            }
+        }
+    }
+
+    fn apply_inlets(&mut self, t: f64) {
+        for inl in &self.inlets {
+            let um = inl.cfg.mean_at(t);
+            for &(f, s) in &inl.faces {
+                self.u[inl.axis][f] = inl.sign * um * s;
+            }
+        }
+    }
+
+    fn check_inputs(&self) -> Result<(), FluidError> {
+        let nc = self.grid.ncells();
+        let inp = &self.inputs;
+        if inp.phi_f.len() != nc || inp.u_s.iter().chain(inp.force.iter()).any(|v| v.len() != nc) {
+            return Err(FluidError::Input { what: "lengths", msg: format!("every field needs {nc} cells") });
+        }
+        if let Some(c) = inp.phi_f.iter().position(|&x| !(x > 0.0 && x <= 1.0)) {
+            return Err(FluidError::Input { what: "phi_f", msg: format!("cell {c} has φ_f = {} outside (0, 1]", inp.phi_f[c]) });
+        }
+        if inp.u_s.iter().chain(inp.force.iter()).any(|v| v.iter().any(|x| !x.is_finite())) {
+            return Err(FluidError::Input { what: "u_s/force", msg: "non-finite value".into() });
+        }
+        Ok(())
+    }
+
+    /// Courant number max |u| Δt / h over all faces.
+    pub fn courant(&self) -> f64 {
+        let dt = self.cfg.numerics.dt;
+        (0..3)
+            .map(|a| self.u[a].iter().fold(0.0f64, |m, v| m.max(v.abs())) * dt / self.grid.h[a])
+            .fold(0.0, f64::max)
+    }
+
+    fn grad_p(&self, a: usize, f: usize) -> f64 {
+        let fs = &self.faces[a];
+        let h = self.grid.h[a];
+        match (fs.lo[f], fs.hi[f]) {
+            (l, r) if l != NONE && r != NONE => (self.p[r as usize] - self.p[l as usize]) / h,
+            (l, _) if l != NONE => (fs.pb[f] - self.p[l as usize]) / (0.5 * h),
+            (_, r) if r != NONE => (self.p[r as usize] - fs.pb[f]) / (0.5 * h),
+            _ => 0.0,
+        }
+    }
+
+    fn cell_adv(&self, d: usize, c: u32) -> Option<f64> {
+        (c != NONE).then(|| self.ucell[d][c as usize])
+    }
+
+    /// Advance one time step Δt. Returns the step statistics (also kept in [`FluidSolver::last_stats`]).
+    pub fn step(&mut self) -> Result<StepStats, FluidError> {
+        self.check_inputs()?;
+        let nm = self.cfg.numerics.clone();
+        let ph = self.cfg.physics.clone();
+        let dt = nm.dt;
+        let rho = ph.rho;
+        let nu = ph.nu;
+        let step = self.step + 1;
+        let t_new = self.time + dt;
+        let courant = self.courant();
+        if !courant.is_finite() {
+            return Err(FluidError::NonFinite { step, what: "velocity" });
+        }
+        if courant > nm.max_courant {
+            return Err(FluidError::Courant { courant, limit: nm.max_courant, step });
+        }
+        self.apply_inlets(t_new);
+        let grid = self.grid;
+        let mut stats = StepStats { step, time: t_new, courant, ..Default::default() };
+
+        for d in 0..3 {
+            let mut uc = std::mem::take(&mut self.ucell[d]);
+            for (c, v) in uc.iter_mut().enumerate() {
+                *v = 0.5 * (self.u[d][self.cfl[d][c] as usize] + self.u[d][self.cfh[d][c] as usize]);
+            }
+            self.ucell[d] = uc;
+        }
+        // ---- face φ_f and momentum assembly (compact rows = unknown faces) ----
+        for a in 0..3 {
+            let nfa = grid.nfaces(a);
+            let mut mat = std::mem::take(&mut self.mom[a]);
+            let mut rhs = std::mem::take(&mut self.rhs[a]);
+            let mut phif = std::mem::take(&mut self.phif[a]);
+            let fs = &self.faces[a];
+            for f in 0..nfa {
+                let (l, r) = (fs.lo[f], fs.hi[f]);
+                let get = |v: &Vec<f64>, c: u32| (c != NONE).then(|| v[c as usize]);
+                phif[f] = avg2(get(&self.inputs.phi_f, l), get(&self.inputs.phi_f, r));
+            }
+            for (row, &fu) in fs.rows.iter().enumerate() {
+                let f = fu as usize;
+                let (l, r) = (fs.lo[f], fs.hi[f]);
+                let get = |v: &Vec<f64>, c: u32| (c != NONE).then(|| v[c as usize]);
+                let pf = phif[f];
+                let sf = avg2(get(&self.inputs.force[a], l), get(&self.inputs.force[a], r));
+                let accel = ph.gravity[a] - ph.pressure_gradient[a] / rho + sf / (rho * pf);
+                let uo = self.u[a][f];
+                let mut diag = 1.0 / dt;
+                let mut b = uo / dt + accel;
+                let mut slots = [NONE; 6];
+                let mut coefs = [0.0; 6];
+                let mut ns = 0;
+                for d in 0..3 {
+                    let v = if d == a { uo } else { avg2(self.cell_adv(d, l), self.cell_adv(d, r)) };
+                    let (sm, sp) = (2 * d, 2 * d + 1);
+                    let (hm, hp) = (fs.dist[f][sm], fs.dist[f][sp]);
+                    let cm = 2.0 * nu / (hm * (hm + hp));
+                    let cp = 2.0 * nu / (hp * (hm + hp));
+                    diag += cm + cp;
+                    let (mut om, mut op) = (-cm, -cp);
+                    match nm.convection {
+                        Convection::Central => {
+                            om -= v / (hm + hp);
+                            op += v / (hm + hp);
+                        }
+                        Convection::Upwind => {
+                            if v > 0.0 {
+                                diag += v / hm;
+                                om -= v / hm;
+                            } else {
+                                diag -= v / hp;
+                                op += v / hp;
+                            }
+                        }
+                    }
+                    for (slot, off) in [(sm, om), (sp, op)] {
+                        let nb = fs.nb[f][slot];
+                        if nb == WALL {
+                        } else if nb == NEUMANN || nb as usize == f {
+                            diag += off;
+                        } else if fs.fixed[nb as usize] {
+                            b -= off * self.u[a][nb as usize];
+                        } else {
+                            slots[ns] = fs.row[nb as usize];
+                            coefs[ns] = off;
+                            ns += 1;
+                        }
+                    }
+                }
+                mat.diag[row] = diag;
+                mat.nb[row] = slots;
+                mat.coef[row] = coefs;
+                rhs[row] = b;
+            }
+            self.mom[a] = mat;
+            self.rhs[a] = rhs;
+            self.phif[a] = phif;
+        }
+
+        // ---- momentum predictor ----
+        if nm.momentum_predictor {
+            for a in 0..3 {
+                let rows = &self.faces[a].rows;
+                let b: Vec<f64> = rows.iter().enumerate().map(|(r, &f)| self.rhs[a][r] - self.grad_p(a, f as usize) / rho).collect();
+                let mut x: Vec<f64> = rows.iter().map(|&f| self.u[a][f as usize]).collect();
+                let st = bicgstab(
+                    &self.mom[a],
+                    &b,
+                    &mut x,
+                    Tolerance { tol: nm.u_tolerance, rel_tol: 0.0, max_iter: nm.u_max_iter, abs_sum_tol: None },
+                )
+                .map_err(|e| FluidError::Solve { step, what: "momentum", source: e })?;
+                stats.u_iterations[a] = st.iterations;
+                for (r, &f) in self.faces[a].rows.iter().enumerate() {
+                    self.u[a][f as usize] = x[r];
+                }
+            }
+        }
+
+        // ---- pressure matrix over active cells (fixed within the step) ----
+        let np = self.pcells.len();
+        let mut pm = std::mem::take(&mut self.pmat);
+        // k_f = open A φ_f / (ρ a_P) per face (0 for fixed faces)
+        let kf: [Vec<f64>; 3] = std::array::from_fn(|a| {
+            let fs = &self.faces[a];
+            let ar = grid.face_area(a);
+            let mut k = vec![0.0; grid.nfaces(a)];
+            for (r, &f) in fs.rows.iter().enumerate() {
+                let f = f as usize;
+                k[f] = fs.open[f] * ar * self.phif[a][f] / (rho * self.mom[a].diag[r]);
+            }
+            k
+        });
+        for row in 0..np {
+            let c = self.pcells[row] as usize;
+            let mut diag = 0.0;
+            let mut slots = [NONE; 6];
+            let mut coefs = [0.0; 6];
+            let mut ns = 0;
+            for a in 0..3 {
+                let (fl, fh) = (self.cfl[a][c] as usize, self.cfh[a][c] as usize);
+                let h = grid.h[a];
+                for (f, other) in [(fl, self.faces[a].lo[fl]), (fh, self.faces[a].hi[fh])] {
+                    if self.faces[a].fixed[f] {
+                        continue;
+                    }
+                    let k = kf[a][f];
+                    if other == NONE {
+                        diag += k / (0.5 * h);
+                    } else if other as usize != c {
+                        diag += k / h;
+                        slots[ns] = self.prow[other as usize];
+                        coefs[ns] = -k / h;
+                        ns += 1;
+                    }
+                }
+            }
+            pm.diag[row] = diag;
+            pm.nb[row] = slots;
+            pm.coef[row] = coefs;
+        }
+        if let Some(rc) = self.ref_cell {
+            pm.diag[rc] *= 2.0;
+        }
+        self.pmat = pm;
+
+        let mg = match nm.p_preconditioner {
+            crate::config::PressurePreconditioner::Dic => None,
+            crate::config::PressurePreconditioner::Multigrid => Some(Multigrid::new(&self.pmat, &self.pcoords, grid.n)),
+        };
+        // ---- PISO correctors ----
+        let mut ut: [Vec<f64>; 3] = std::array::from_fn(|a| vec![0.0; grid.nfaces(a)]);
+        let mut flux: [Vec<f64>; 3] = std::array::from_fn(|a| vec![0.0; grid.nfaces(a)]);
+        let mut inflow_ref = 0.0;
+        let mut pc: Vec<f64> = self.pcells.iter().map(|&c| self.p[c as usize]).collect();
+        for corr in 0..nm.n_correctors {
+            let last = corr + 1 == nm.n_correctors;
+            for a in 0..3 {
+                let fs = &self.faces[a];
+                let x: Vec<f64> = fs.rows.iter().map(|&f| self.u[a][f as usize]).collect();
+                let mut au = vec![0.0; x.len()];
+                self.mom[a].apply(&x, &mut au);
+                ut[a].copy_from_slice(&self.u[a]);
+                for (r, &f) in fs.rows.iter().enumerate() {
+                    let d = self.mom[a].diag[r];
+                    ut[a][f as usize] = (self.rhs[a][r] - au[r] + d * x[r]) / d;
+                }
+                let ar = grid.face_area(a);
+                for f in 0..grid.nfaces(a) {
+                    let pf = self.phif[a][f];
+                    let mut fl = fs.open[f] * ar * pf * ut[a][f];
+                    let (l, r) = (fs.lo[f], fs.hi[f]);
+                    if l != NONE && r != NONE {
+                        let us = 0.5 * (self.inputs.u_s[a][l as usize] + self.inputs.u_s[a][r as usize]);
+                        fl += fs.open[f] * ar * (1.0 - pf) * us;
+                    }
+                    flux[a][f] = fl;
+                }
+            }
+            let mut qin = 0.0;
+            for a in 0..3 {
+                let fs = &self.faces[a];
+                for f in 0..grid.nfaces(a) {
+                    if fs.fixed[f] {
+                        if fs.lo[f] == NONE {
+                            qin += flux[a][f].max(0.0);
+                        } else if fs.hi[f] == NONE {
+                            qin += (-flux[a][f]).max(0.0);
+                        }
+                    }
+                }
+            }
+            for row in 0..np {
+                let c = self.pcells[row] as usize;
+                let mut b = 0.0;
+                for a in 0..3 {
+                    let (fl, fh) = (self.cfl[a][c] as usize, self.cfh[a][c] as usize);
+                    b += flux[a][fl] - flux[a][fh];
+                    let fs = &self.faces[a];
+                    for f in [fl, fh] {
+                        if !fs.fixed[f] && (fs.lo[f] == NONE || fs.hi[f] == NONE) {
+                            b += kf[a][f] / (0.5 * grid.h[a]) * fs.pb[f];
+                        }
+                    }
+                }
+                self.prhs[row] = b;
+            }
+            inflow_ref = qin;
+            let abs_sum_tol = if last {
+                nm.mass_tolerance.map(|m| {
+                    let q = if qin > 0.0 { qin } else { self.prhs.iter().map(|x| x.abs()).sum::<f64>().max(1e-300) };
+                    m * q
+                })
+            } else {
+                None
+            };
+            let tol = Tolerance {
+                tol: nm.p_tolerance,
+                rel_tol: if last { 0.0 } else { nm.p_rel_tol },
+                max_iter: nm.p_max_iter,
+                abs_sum_tol,
+            };
+            let pre = match &mg {
+                None => Precond::Dic,
+                Some(m) => Precond::Multigrid(m),
+            };
+            let res = pcg_with(&self.pmat, &self.prhs, &mut pc, tol, pre);
+            let st = res.map_err(|e| FluidError::Solve { step, what: "pressure", source: e })?;
+            for (r, &c) in self.pcells.iter().enumerate() {
+                self.p[c as usize] = pc[r];
+            }
+            stats.p_iterations.push(st.iterations);
+            stats.p_residuals.push(st.final_residual);
+            // velocity correction
+            for a in 0..3 {
+                for (r, &f) in self.faces[a].rows.iter().enumerate() {
+                    let f = f as usize;
+                    let g = self.grad_p(a, f);
+                    self.u[a][f] = ut[a][f] - g / (rho * self.mom[a].diag[r]);
+                }
+            }
+        }
+        if self.u.iter().any(|v| v.iter().any(|x| !x.is_finite())) || self.p.iter().any(|x| !x.is_finite()) {
+            return Err(FluidError::NonFinite { step, what: "velocity or pressure" });
+        }
+        self.time = t_new;
+        self.step = step;
+        let (qi, qo) = self.boundary_fluxes();
+        stats.inflow = qi;
+        stats.mass_imbalance = if qi > 0.0 { (qi - qo).abs() / qi } else { (qi - qo).abs() };
+        let qref = if inflow_ref > 0.0 { inflow_ref } else { self.reference_flux() };
+        let div = self.mixture_divergence();
+        stats.max_divergence = div.iter().fold(0.0f64, |m, v| m.max(v.abs())) / qref.max(1e-300);
+        self.last = stats.clone();
+        Ok(stats)
+    }
+
+    /// Σ over faces of |open A φ_f u| / number of faces: a flux scale for closed/periodic domains.
+    fn reference_flux(&self) -> f64 {
+        let mut s = 0.0;
+        let mut n = 0usize;
+        for a in 0..3 {
+            let ar = self.grid.face_area(a);
+            for f in 0..self.grid.nfaces(a) {
+                s += (self.faces[a].open[f] * ar * self.phif[a][f] * self.u[a][f]).abs();
+                n += 1;
+            }
+        }
+        s / n.max(1) as f64
+    }
+
+    /// Fluid volume flux φ_f U_f through the faces normal to `axis` (m³/s, positive along +axis).
+    pub fn face_flux(&self, axis: usize, f: usize) -> f64 {
+        self.faces[axis].open[f] * self.grid.face_area(axis) * self.phif[axis][f] * self.u[axis][f]
+    }
+
+    /// (inflow, outflow) of the fluid volume flux through the domain boundary (m³/s).
+    pub fn boundary_fluxes(&self) -> (f64, f64) {
+        let (mut qi, mut qo) = (0.0, 0.0);
+        for a in 0..3 {
+            for f in 0..self.grid.nfaces(a) {
+                let fs = &self.faces[a];
+                let q = self.face_flux(a, f);
+                let inward = if fs.lo[f] == NONE {
+                    q
+                } else if fs.hi[f] == NONE {
+                    -q
+                } else {
+                    continue;
+                };
+                if inward > 0.0 {
+                    qi += inward;
+                } else {
+                    qo -= inward;
+                }
+            }
+        }
+        (qi, qo)
+    }
+
+    /// Per-cell net outflow of the mixture flux φ_s U_s + φ_f U_f (m³/s), the discrete
+    /// ∇·(φ_s U_s + φ_f U_f) V_c (solid flux only through interior faces, as SediFoam).
+    pub fn mixture_divergence(&self) -> Vec<f64> {
+        let g = &self.grid;
+        let mut div = vec![0.0; g.ncells()];
+        for a in 0..3 {
+            let ar = g.face_area(a);
+            let fs = &self.faces[a];
+            for f in 0..g.nfaces(a) {
+                let (l, r) = (fs.lo[f], fs.hi[f]);
+                let mut q = self.face_flux(a, f);
+                if l != NONE && r != NONE {
+                    let us = 0.5 * (self.inputs.u_s[a][l as usize] + self.inputs.u_s[a][r as usize]);
+                    q += fs.open[f] * ar * (1.0 - self.phif[a][f]) * us;
+                }
+                if l != NONE {
+                    div[l as usize] += q;
+                }
+                if r != NONE {
+                    div[r as usize] -= q;
+                }
+            }
+        }
+        for (c, d) in div.iter_mut().enumerate() {
+            if !self.active[c] {
+                *d = 0.0;
+            }
+        }
+        div
+    }
+
+    /// y–z plane averages along x, weighted by the cut fraction: (x, p, u_x, φ_f) per layer.
+    pub fn plane_averages(&self) -> Vec<[f64; 4]> {
+        let g = &self.grid;
+        (0..g.n[0])
+            .map(|i| {
+                let (mut w, mut p, mut u, mut pf) = (0.0, 0.0, 0.0, 0.0);
+                for k in 0..g.n[2] {
+                    for j in 0..g.n[1] {
+                        let c = g.cell(i, j, k);
+                        let vf = self.volume_fraction[c];
+                        if vf <= 0.0 || !self.active[c] {
+                            continue;
+                        }
+                        w += vf;
+                        p += vf * self.p[c];
+                        u += vf * self.cell_velocity(c)[0];
+                        pf += vf * self.inputs.phi_f[c];
+                    }
+                }
+                let x = g.origin[0] + (i as f64 + 0.5) * g.h[0];
+                if w > 0.0 {
+                    [x, p / w, u / w, pf / w]
+                } else {
+                    [x, f64::NAN, f64::NAN, f64::NAN]
+                }
+            })
+            .collect()
+    }
+
+    /// Whether the domain has a fixed-pressure (outlet) boundary.
+    pub fn has_outlet(&self) -> bool {
+        self.has_outlet
+    }
+}
