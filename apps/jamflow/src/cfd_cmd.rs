@@ -5,7 +5,10 @@ use std::time::Instant;
 
 use jamflow_core::Check;
 use jamflow_fluid::cases::{self, orifice_dp, v11_expected_dp};
-use jamflow_fluid::{profile, Bc, Boundaries, Convection, FluidConfig, FluidSolver, GridConfig, InletConfig, InletProfile, Numerics, Physics};
+use jamflow_fluid::{
+    profile, Bc, Boundaries, Convection, FluidConfig, FluidSolver, GridConfig, InletConfig,
+    InletProfile, Numerics, Physics,
+};
 use jamflow_geom::PipeShape;
 use serde_json::json;
 
@@ -25,11 +28,23 @@ pub struct CfdBenchOptions {
 }
 
 fn at_least(id: &str, quantity: &str, measured: f64, bound: f64) -> Check {
-    Check::boolean(id, quantity, json!(format!(">= {bound}")), json!(measured), measured.is_finite() && measured >= bound)
+    Check::boolean(
+        id,
+        quantity,
+        json!(format!(">= {bound}")),
+        json!(measured),
+        measured.is_finite() && measured >= bound,
+    )
 }
 
 fn report(id: &str, quantity: &str, measured: f64) -> Check {
-    Check::boolean(id, quantity, json!("reported"), json!(measured), measured.is_finite())
+    Check::boolean(
+        id,
+        quantity,
+        json!("reported"),
+        json!(measured),
+        measured.is_finite(),
+    )
 }
 
 fn guard<F: FnOnce() -> anyhow::Result<Vec<Check>>>(id: &str, f: F) -> Vec<Check> {
@@ -79,10 +94,28 @@ pub fn validate(quick: bool) -> anyhow::Result<Vec<Check>> {
         }
         let o = cases::observed_order(&errs);
         Ok(vec![
-            Check::numeric("pipe-eb-flowrate", "Q / Q_Hagen-Poiseuille at 16 cells across D", 1.0, 1.0 + errs[1], 0.02)
-                .with_note(format!("errors at 8/16/32 cells: {:.3e} {:.3e} {:.3e}", errs[0], errs[1], errs[2])),
-            at_least("pipe-eb-order", "observed order of the flow-rate error over 8, 16, 32 cells (least squares)", o, 1.5)
-                .with_note(format!("pairwise orders {:.2}, {:.2}", (errs[0] / errs[1]).abs().log2(), (errs[1] / errs[2]).abs().log2())),
+            Check::numeric(
+                "pipe-eb-flowrate",
+                "Q / Q_Hagen-Poiseuille at 16 cells across D",
+                1.0,
+                1.0 + errs[1],
+                0.02,
+            )
+            .with_note(format!(
+                "errors at 8/16/32 cells: {:.3e} {:.3e} {:.3e}",
+                errs[0], errs[1], errs[2]
+            )),
+            at_least(
+                "pipe-eb-order",
+                "observed order of the flow-rate error over 8, 16, 32 cells (least squares)",
+                o,
+                1.5,
+            )
+            .with_note(format!(
+                "pairwise orders {:.2}, {:.2}",
+                (errs[0] / errs[1]).abs().log2(),
+                (errs[1] / errs[2]).abs().log2()
+            )),
         ])
     }));
     // V12 mass conservation.
@@ -119,13 +152,30 @@ pub fn validate(quick: bool) -> anyhow::Result<Vec<Check>> {
             e.push(cases::mms_vans(n)?);
         }
         let o = cases::observed_order(&e);
-        Ok(vec![at_least("mms-vans-order", "observed order of the RMS velocity error (manufactured VANS, non-uniform phi_f)", o, 1.8)
-            .with_note(format!("n = {ns:?}: RMS errors {}", e.iter().map(|x| format!("{x:.3e}")).collect::<Vec<_>>().join(" ")))])
+        Ok(vec![at_least(
+            "mms-vans-order",
+            "observed order of the RMS velocity error (manufactured VANS, non-uniform phi_f)",
+            o,
+            1.8,
+        )
+        .with_note(format!(
+            "n = {ns:?}: RMS errors {}",
+            e.iter()
+                .map(|x| format!("{x:.3e}"))
+                .collect::<Vec<_>>()
+                .join(" ")
+        ))])
     }));
     // Darcy
     out.extend(guard("darcy-run", || {
         let (m, x) = cases::darcy(0.5, 1e4, 0.01)?;
-        Ok(vec![Check::numeric("darcy-gradient", "dp/dx (Pa/m), phi_f = 0.5, S = -K U_f, K = 1e4 kg/m^3/s, U = 0.01 m/s", x, m, 1e-6 * x.abs())])
+        Ok(vec![Check::numeric(
+            "darcy-gradient",
+            "dp/dx (Pa/m), phi_f = 0.5, S = -K U_f, K = 1e4 kg/m^3/s, U = 0.01 m/s",
+            x,
+            m,
+            1e-6 * x.abs(),
+        )])
     }));
     // Orifice ΔP
     for shape in [PipeShape::Circle, PipeShape::Square] {
@@ -149,8 +199,15 @@ pub fn validate(quick: bool) -> anyhow::Result<Vec<Check>> {
             out.extend(guard(&id, || {
                 let r1 = orifice_dp(1, 0.1, shape, Convection::Upwind, 3.0)?;
                 let r2 = orifice_dp(2, 0.1, shape, Convection::Upwind, 3.0)?;
-                Ok(vec![report(&id, "dP(45 mm -> outlet) at 2x refinement, U_b = 0.1 (Pa)", r2.dp_mean)
-                    .with_note(format!("1x: {:.1} Pa, 2x: {:.1} Pa (std {:.1}); 4x in docs/validation-cfd.md", r1.dp_mean, r2.dp_mean, r2.dp_std))])
+                Ok(vec![report(
+                    &id,
+                    "dP(45 mm -> outlet) at 2x refinement, U_b = 0.1 (Pa)",
+                    r2.dp_mean,
+                )
+                .with_note(format!(
+                    "1x: {:.1} Pa, 2x: {:.1} Pa (std {:.1}); 4x in docs/validation-cfd.md",
+                    r1.dp_mean, r2.dp_mean, r2.dp_std
+                ))])
             }));
         }
     }
@@ -158,7 +215,11 @@ pub fn validate(quick: bool) -> anyhow::Result<Vec<Check>> {
 }
 
 fn parse_grid(s: &str) -> anyhow::Result<[usize; 3]> {
-    let v: Vec<usize> = s.split('x').map(|t| t.trim().parse::<usize>()).collect::<Result<_, _>>().map_err(|_| anyhow::anyhow!("--grid must look like 50x9x9, got '{s}'"))?;
+    let v: Vec<usize> = s
+        .split('x')
+        .map(|t| t.trim().parse::<usize>())
+        .collect::<Result<_, _>>()
+        .map_err(|_| anyhow::anyhow!("--grid must look like 50x9x9, got '{s}'"))?;
     if v.len() != 3 || v.iter().any(|&n| n == 0) {
         anyhow::bail!("--grid must look like 50x9x9, got '{s}'");
     }
@@ -174,9 +235,17 @@ pub fn anchor_config(n: [usize; 3]) -> FluidConfig {
     num.u_tolerance = 1e-5;
     num.n_correctors = 2;
     FluidConfig {
-        grid: GridConfig { cells: n, size: [0.05, 0.0072, 0.0072], origin: [0.0; 3] },
+        grid: GridConfig {
+            cells: n,
+            size: [0.05, 0.0072, 0.0072],
+            origin: [0.0; 3],
+        },
         boundaries: Boundaries {
-            x_min: Bc::Inlet(InletConfig { profile: InletProfile::Uniform, mean_velocity: Some(0.1), mean_velocity_table: None }),
+            x_min: Bc::Inlet(InletConfig {
+                profile: InletProfile::Uniform,
+                mean_velocity: Some(0.1),
+                mean_velocity_table: None,
+            }),
             x_max: Bc::Outlet { pressure: 0.0 },
             ..Default::default()
         },
@@ -186,12 +255,22 @@ pub fn anchor_config(n: [usize; 3]) -> FluidConfig {
     }
 }
 
-fn run_openfoam(anchors: &std::path::Path, n: [usize; 3], steps: usize) -> anyhow::Result<(f64, f64)> {
+fn run_openfoam(
+    anchors: &std::path::Path,
+    n: [usize; 3],
+    steps: usize,
+) -> anyhow::Result<(f64, f64)> {
     let case = anchors.join("openfoam").join("duct");
     if !case.is_dir() {
         anyhow::bail!("OpenFOAM anchor case not found at {}", case.display());
     }
-    let tmp = std::env::temp_dir().join(format!("jamflow-foam-{}-{}x{}x{}", std::process::id(), n[0], n[1], n[2]));
+    let tmp = std::env::temp_dir().join(format!(
+        "jamflow-foam-{}-{}x{}x{}",
+        std::process::id(),
+        n[0],
+        n[1],
+        n[2]
+    ));
     let _ = std::fs::remove_dir_all(&tmp);
     let end = steps as f64 * 1e-4;
     let script = format!(
@@ -206,15 +285,28 @@ fn run_openfoam(anchors: &std::path::Path, n: [usize; 3], steps: usize) -> anyho
         tmp = tmp.display()
     );
     let t0 = Instant::now();
-    let st = std::process::Command::new("bash").arg("-c").arg(&script).status()?;
+    let st = std::process::Command::new("bash")
+        .arg("-c")
+        .arg(&script)
+        .status()?;
     let wall = t0.elapsed().as_secs_f64();
     if !st.success() {
-        anyhow::bail!("icoFoam run failed (see {}/log.*); is the Debian openfoam package installed?", tmp.display());
+        anyhow::bail!(
+            "icoFoam run failed (see {}/log.*); is the Debian openfoam package installed?",
+            tmp.display()
+        );
     }
     let log = std::fs::read_to_string(tmp.join("log.solver"))?;
-    let ex: Vec<f64> = log.lines().filter_map(|l| l.strip_prefix("ExecutionTime = ")).filter_map(|r| r.split_whitespace().next()?.parse().ok()).collect();
+    let ex: Vec<f64> = log
+        .lines()
+        .filter_map(|l| l.strip_prefix("ExecutionTime = "))
+        .filter_map(|r| r.split_whitespace().next()?.parse().ok())
+        .collect();
     let _ = std::fs::remove_dir_all(&tmp);
-    let total = ex.last().copied().ok_or_else(|| anyhow::anyhow!("no ExecutionTime in the icoFoam log"))?;
+    let total = ex
+        .last()
+        .copied()
+        .ok_or_else(|| anyhow::anyhow!("no ExecutionTime in the icoFoam log"))?;
     Ok((total / ex.len() as f64, wall))
 }
 

@@ -3,8 +3,8 @@
 
 use jamflow_geom::{OrificePipe, PipeShape, Solid};
 
-use crate::config::*;
 use crate::config::Convection;
+use crate::config::*;
 use crate::{FluidError, FluidSolver};
 
 /// Result of a developed-flow (periodic, fixed pressure gradient) run.
@@ -28,7 +28,11 @@ fn steady_numerics(dt: f64) -> Numerics {
 }
 
 fn periodic_x_walls() -> Boundaries {
-    Boundaries { x_min: Bc::Periodic, x_max: Bc::Periodic, ..Default::default() }
+    Boundaries {
+        x_min: Bc::Periodic,
+        x_max: Bc::Periodic,
+        ..Default::default()
+    }
 }
 
 /// Centre value of a cross-section stored as `v[j + n k]`: the node value for odd n, tensor cubic
@@ -40,7 +44,8 @@ pub fn centre_value(v: &[f64], n: usize) -> f64 {
     let w = [-1.0 / 16.0, 9.0 / 16.0, 9.0 / 16.0, -1.0 / 16.0];
     let m = n / 2;
     if n < 4 {
-        return 0.25 * (v[m - 1 + n * (m - 1)] + v[m + n * (m - 1)] + v[m - 1 + n * m] + v[m + n * m]);
+        return 0.25
+            * (v[m - 1 + n * (m - 1)] + v[m + n * (m - 1)] + v[m - 1 + n * m] + v[m + n * m]);
     }
     let mut s = 0.0;
     for (b, wb) in w.iter().enumerate() {
@@ -54,9 +59,18 @@ pub fn centre_value(v: &[f64], n: usize) -> f64 {
 /// Square duct of side 1 (ν = ρ = 1, −dp/dx = 1), `n` × `n` cells, periodic in x with one cell.
 pub fn square_duct_developed(n: usize) -> Result<Developed, FluidError> {
     let cfg = FluidConfig {
-        grid: GridConfig { cells: [1, n, n], size: [1.0 / n as f64, 1.0, 1.0], origin: [0.0; 3] },
+        grid: GridConfig {
+            cells: [1, n, n],
+            size: [1.0 / n as f64, 1.0, 1.0],
+            origin: [0.0; 3],
+        },
         boundaries: periodic_x_walls(),
-        physics: Physics { rho: 1.0, nu: 1.0, gravity: [0.0; 3], pressure_gradient: [-1.0, 0.0, 0.0] },
+        physics: Physics {
+            rho: 1.0,
+            nu: 1.0,
+            gravity: [0.0; 3],
+            pressure_gradient: [-1.0, 0.0, 0.0],
+        },
         numerics: steady_numerics(1e6),
         solid: None,
     };
@@ -69,7 +83,12 @@ pub fn square_duct_developed(n: usize) -> Result<Developed, FluidError> {
     let um = q / 1.0;
     let u = s.face_velocity(0);
     let umax = centre_value(u, n);
-    Ok(Developed { mean_velocity: um, umax_ratio: umax / um, flow_rate: q, steps: 2 })
+    Ok(Developed {
+        mean_velocity: um,
+        umax_ratio: umax / um,
+        flow_rate: q,
+        steps: 2,
+    })
 }
 
 /// Circular pipe of diameter D = 1 (ν = ρ = 1, −dp/dx = 1) as an embedded boundary in a square box
@@ -85,13 +104,30 @@ pub fn pipe_embedded_with(n_across: usize, face_samples: usize) -> Result<Develo
     let side = nb as f64 * h;
     let c = 0.5 * side;
     let solid = Solid::Complement {
-        of: Box::new(Solid::Cylinder { base: [-1.0, c, c], axis: [1.0, 0.0, 0.0], length: 3.0, radius: 0.5 }),
+        of: Box::new(Solid::Cylinder {
+            base: [-1.0, c, c],
+            axis: [1.0, 0.0, 0.0],
+            length: 3.0,
+            radius: 0.5,
+        }),
     };
     let cfg = FluidConfig {
-        grid: GridConfig { cells: [1, nb, nb], size: [h, side, side], origin: [0.0; 3] },
+        grid: GridConfig {
+            cells: [1, nb, nb],
+            size: [h, side, side],
+            origin: [0.0; 3],
+        },
         boundaries: periodic_x_walls(),
-        physics: Physics { rho: 1.0, nu: 1.0, gravity: [0.0; 3], pressure_gradient: [-1.0, 0.0, 0.0] },
-        numerics: Numerics { cut_face_samples: face_samples, ..steady_numerics(1e6) },
+        physics: Physics {
+            rho: 1.0,
+            nu: 1.0,
+            gravity: [0.0; 3],
+            pressure_gradient: [-1.0, 0.0, 0.0],
+        },
+        numerics: Numerics {
+            cut_face_samples: face_samples,
+            ..steady_numerics(1e6)
+        },
         solid: Some(solid),
     };
     let mut s = FluidSolver::new(cfg)?;
@@ -103,7 +139,12 @@ pub fn pipe_embedded_with(n_across: usize, face_samples: usize) -> Result<Develo
     let area = std::f64::consts::PI * 0.25;
     let um = q / area;
     let umax = centre_value(s.face_velocity(0), nb);
-    Ok(Developed { mean_velocity: um, umax_ratio: umax / um, flow_rate: q, steps: 2 })
+    Ok(Developed {
+        mean_velocity: um,
+        umax_ratio: umax / um,
+        flow_rate: q,
+        steps: 2,
+    })
 }
 
 /// Hagen–Poiseuille flow rate π R⁴ G / (8 μ) for the [`pipe_embedded`] case.
@@ -125,20 +166,37 @@ pub fn observed_order(errors: &[f64]) -> f64 {
 
 /// The paper's orifice case config: duct 50 × 7.2 × 7.2 mm + pipe to 72 mm, `refine` × the paper's grid
 /// (dx = 1 mm, dy = dz = 0.8 mm), inlet with mean `ub`, outlet p = 0.
-pub fn orifice_config(refine: usize, ub: f64, shape: PipeShape, profile: InletProfile, dt: f64) -> FluidConfig {
+pub fn orifice_config(
+    refine: usize,
+    ub: f64,
+    shape: PipeShape,
+    profile: InletProfile,
+    dt: f64,
+) -> FluidConfig {
     let r = refine.max(1);
     let mut num = Numerics::with_dt(dt);
     num.max_courant = 1.0;
     FluidConfig {
-        grid: GridConfig { cells: [72 * r, 9 * r, 9 * r], size: [0.072, 0.0072, 0.0072], origin: [0.0; 3] },
+        grid: GridConfig {
+            cells: [72 * r, 9 * r, 9 * r],
+            size: [0.072, 0.0072, 0.0072],
+            origin: [0.0; 3],
+        },
         boundaries: Boundaries {
-            x_min: Bc::Inlet(InletConfig { profile, mean_velocity: Some(ub), mean_velocity_table: None }),
+            x_min: Bc::Inlet(InletConfig {
+                profile,
+                mean_velocity: Some(ub),
+                mean_velocity_table: None,
+            }),
             x_max: Bc::Outlet { pressure: 0.0 },
             ..Default::default()
         },
         physics: Physics::default(),
         numerics: num,
-        solid: Some(Solid::OrificePipe(OrificePipe { pipe_shape: shape, ..Default::default() })),
+        solid: Some(Solid::OrificePipe(OrificePipe {
+            pipe_shape: shape,
+            ..Default::default()
+        })),
     }
 }
 
@@ -206,7 +264,13 @@ pub struct OrificeResult {
 
 /// Run the single-phase orifice case for `n_transits` pipe transit times (22 mm / V_o) after filling
 /// the duct with the inlet profile; ΔP(45 mm → outlet) averaged over the second half.
-pub fn orifice_dp(refine: usize, ub: f64, shape: PipeShape, convection: Convection, n_transits: f64) -> Result<OrificeResult, FluidError> {
+pub fn orifice_dp(
+    refine: usize,
+    ub: f64,
+    shape: PipeShape,
+    convection: Convection,
+    n_transits: f64,
+) -> Result<OrificeResult, FluidError> {
     let vo = match shape {
         PipeShape::Circle => ub * 0.0072f64.powi(2) / (std::f64::consts::PI * 0.0012f64.powi(2)),
         PipeShape::Square => ub * 9.0,
@@ -234,7 +298,16 @@ pub fn orifice_dp(refine: usize, ub: f64, shape: PipeShape, convection: Convecti
     let n = samples.len() as f64;
     let m = samples.iter().sum::<f64>() / n;
     let sd = (samples.iter().map(|x| (x - m).powi(2)).sum::<f64>() / n).sqrt();
-    Ok(OrificeResult { ub, refine, steps, dt, dp_mean: m, dp_std: sd, seconds_per_step: secs, max_mass_imbalance: mass })
+    Ok(OrificeResult {
+        ub,
+        refine,
+        steps,
+        dt,
+        dp_mean: m,
+        dp_std: sd,
+        seconds_per_step: secs,
+        max_mass_imbalance: mass,
+    })
 }
 
 /// V11 expectation for ΔP(45 mm → outlet): contraction ½ρV²(1 − σ² + K_c), K_c = 0.5(1 − σ), plus pipe
@@ -253,14 +326,22 @@ pub fn v11_expected_dp(ub: f64, shape: PipeShape) -> (f64, f64, f64) {
     let re = vo * d / nu;
     let q = 0.5 * rho * vo * vo;
     let kc = 0.5 * (1.0 - sigma);
-    let f = if re < 2300.0 { f_re / re } else { 0.316 * re.powf(-0.25) };
+    let f = if re < 2300.0 {
+        f_re / re
+    } else {
+        0.316 * re.powf(-0.25)
+    };
     (q * (1.0 - sigma * sigma + kc) + f * 0.022 / d * q, vo, re)
 }
 
 /// V13 results: (imposed mean / U_b − 1, u_max/u_mean at 40 mm, at 45 mm) for the exact profile,
 /// and u_max/u_mean at 45 mm with a uniform inlet; circular pipe, `refine` × the paper grid, U_b = 0.1,
 /// upwind convection (central differencing is unstable at the under-resolved contraction jet).
-pub fn inlet_development(refine: usize, profile: InletProfile, steps: usize) -> Result<(f64, f64, f64), FluidError> {
+pub fn inlet_development(
+    refine: usize,
+    profile: InletProfile,
+    steps: usize,
+) -> Result<(f64, f64, f64), FluidError> {
     let ub = 0.1;
     let dx = 0.001 / refine as f64;
     let dt = (0.35 * dx / (2.0 * 11.46 * ub)).min(1e-4);
@@ -273,13 +354,23 @@ pub fn inlet_development(refine: usize, profile: InletProfile, steps: usize) -> 
         s.step()?;
     }
     let a = 0.0072f64.powi(2);
-    Ok((mean_err, umax_ratio_at(&s, 0.040, a), umax_ratio_at(&s, 0.045, a)))
+    Ok((
+        mean_err,
+        umax_ratio_at(&s, 0.040, a),
+        umax_ratio_at(&s, 0.045, a),
+    ))
 }
 
 /// V12: paper orifice grid, U_b = 0.1, with a Gaussian blob of solid (peak φ_s = 0.4) moving at
 /// 0.1 m/s through the duct. Returns (max |in − out|/in, max |∇·(φ_s U_s + φ_f U_f)| V_c / Q_in) over the steps.
 pub fn mass_conservation(steps: usize, mass_tolerance: f64) -> Result<(f64, f64), FluidError> {
-    let mut cfg = orifice_config(1, 0.1, PipeShape::Circle, InletProfile::SquareDuctExact, 1e-4);
+    let mut cfg = orifice_config(
+        1,
+        0.1,
+        PipeShape::Circle,
+        InletProfile::SquareDuctExact,
+        1e-4,
+    );
     cfg.numerics.mass_tolerance = Some(mass_tolerance);
     let mut s = FluidSolver::new(cfg)?;
     let g = *s.grid();
@@ -310,9 +401,17 @@ pub fn darcy(phi_f: f64, k_drag: f64, u_in: f64) -> Result<(f64, f64), FluidErro
     num.p_rel_tol = 0.0;
     num.u_tolerance = 1e-14;
     let cfg = FluidConfig {
-        grid: GridConfig { cells: [20, 3, 3], size: [0.02, 0.003, 0.003], origin: [0.0; 3] },
+        grid: GridConfig {
+            cells: [20, 3, 3],
+            size: [0.02, 0.003, 0.003],
+            origin: [0.0; 3],
+        },
         boundaries: Boundaries {
-            x_min: Bc::Inlet(InletConfig { profile: InletProfile::Uniform, mean_velocity: Some(u_in), mean_velocity_table: None }),
+            x_min: Bc::Inlet(InletConfig {
+                profile: InletProfile::Uniform,
+                mean_velocity: Some(u_in),
+                mean_velocity_table: None,
+            }),
             x_max: Bc::Outlet { pressure: 0.0 },
             y_min: Bc::Slip,
             y_max: Bc::Slip,
@@ -353,7 +452,10 @@ pub fn mms_vans(n: usize) -> Result<f64, FluidError> {
     let tp = 2.0 * PI;
     let phi = move |x: f64, y: f64| 0.7 + 0.2 * (tp * x).sin() * (tp * y).cos();
     let uex = move |x: f64, y: f64| {
-        [0.5 * (tp * x).sin() * (tp * y).sin() / phi(x, y), -(tp * x).cos() * (PI * y).sin().powi(2) / phi(x, y)]
+        [
+            0.5 * (tp * x).sin() * (tp * y).sin() / phi(x, y),
+            -(tp * x).cos() * (PI * y).sin().powi(2) / phi(x, y),
+        ]
     };
     let pex = move |x: f64, y: f64| 0.1 * (tp * x).cos() * (tp * y).cos();
     // force per unit mass f = u·∇u + ∇p − ν∇²u by 4th-order finite differences of the closed forms
@@ -386,7 +488,11 @@ pub fn mms_vans(n: usize) -> Result<f64, FluidError> {
     num.u_tolerance = 1e-12;
     num.n_correctors = 3;
     let cfg = FluidConfig {
-        grid: GridConfig { cells: [n, n, 1], size: [1.0, 1.0, h], origin: [0.0; 3] },
+        grid: GridConfig {
+            cells: [n, n, 1],
+            size: [1.0, 1.0, h],
+            origin: [0.0; 3],
+        },
         boundaries: Boundaries {
             x_min: Bc::Periodic,
             x_max: Bc::Periodic,
@@ -395,7 +501,12 @@ pub fn mms_vans(n: usize) -> Result<f64, FluidError> {
             z_min: Bc::Periodic,
             z_max: Bc::Periodic,
         },
-        physics: Physics { rho: 1.0, nu, gravity: [0.0; 3], pressure_gradient: [0.0; 3] },
+        physics: Physics {
+            rho: 1.0,
+            nu,
+            gravity: [0.0; 3],
+            pressure_gradient: [0.0; 3],
+        },
         numerics: num,
         solid: None,
     };
@@ -418,10 +529,17 @@ pub fn mms_vans(n: usize) -> Result<f64, FluidError> {
     for k in 0..20000 {
         s.step()?;
         let cur = s.face_velocity(0);
-        let ch = cur.iter().zip(&prev).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+        let ch = cur
+            .iter()
+            .zip(&prev)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
         prev.copy_from_slice(cur);
         if std::env::var("MMS_DEBUG").is_ok() && k % 200 == 0 {
-            eprintln!("mms n {n} step {k} change {ch:.3e} p {:?}", s.last_stats().p_iterations);
+            eprintln!(
+                "mms n {n} step {k} change {ch:.3e} p {:?}",
+                s.last_stats().p_iterations
+            );
         }
         if k > 10 && ch < 1e-11 {
             break;

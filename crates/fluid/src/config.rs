@@ -147,7 +147,14 @@ fn wall() -> Bc {
 
 impl Default for Boundaries {
     fn default() -> Self {
-        Boundaries { x_min: Bc::Wall, x_max: Bc::Wall, y_min: Bc::Wall, y_max: Bc::Wall, z_min: Bc::Wall, z_max: Bc::Wall }
+        Boundaries {
+            x_min: Bc::Wall,
+            x_max: Bc::Wall,
+            y_min: Bc::Wall,
+            y_max: Bc::Wall,
+            z_min: Bc::Wall,
+            z_max: Bc::Wall,
+        }
     }
 }
 
@@ -207,7 +214,12 @@ pub struct Physics {
 
 impl Default for Physics {
     fn default() -> Self {
-        Physics { rho: d_rho(), nu: d_nu(), gravity: [0.0; 3], pressure_gradient: [0.0; 3] }
+        Physics {
+            rho: d_rho(),
+            nu: d_nu(),
+            gravity: [0.0; 3],
+            pressure_gradient: [0.0; 3],
+        }
     }
 }
 
@@ -311,7 +323,10 @@ impl FluidConfig {
                 return Err(bad(format!("grid.cells[{a}] must be ≥ 1")));
             }
             if !(g.size[a].is_finite() && g.size[a] > 0.0) {
-                return Err(bad(format!("grid.size[{a}] must be positive, got {}", g.size[a])));
+                return Err(bad(format!(
+                    "grid.size[{a}] must be positive, got {}",
+                    g.size[a]
+                )));
             }
             if !g.origin[a].is_finite() {
                 return Err(bad("grid.origin must be finite"));
@@ -324,14 +339,26 @@ impl FluidConfig {
             for s in 0..2 {
                 if let Bc::Inlet(i) = self.boundaries.get(a, s) {
                     match (&i.mean_velocity, &i.mean_velocity_table) {
-                        (Some(_), Some(_)) => return Err(bad("inlet: give mean_velocity or mean_velocity_table, not both")),
-                        (None, None) => return Err(bad("inlet: mean_velocity or mean_velocity_table is required")),
-                        (Some(u), None) if !u.is_finite() => return Err(bad("inlet: mean_velocity must be finite")),
+                        (Some(_), Some(_)) => {
+                            return Err(bad(
+                                "inlet: give mean_velocity or mean_velocity_table, not both",
+                            ))
+                        }
+                        (None, None) => {
+                            return Err(bad(
+                                "inlet: mean_velocity or mean_velocity_table is required",
+                            ))
+                        }
+                        (Some(u), None) if !u.is_finite() => {
+                            return Err(bad("inlet: mean_velocity must be finite"))
+                        }
                         (None, Some(t)) => {
                             if t.is_empty() {
                                 return Err(bad("inlet: mean_velocity_table is empty"));
                             }
-                            if t.windows(2).any(|w| !(w[1][0] > w[0][0])) || t.iter().any(|r| !(r[0].is_finite() && r[1].is_finite())) {
+                            if t.windows(2).any(|w| !(w[1][0] > w[0][0]))
+                                || t.iter().any(|r| !(r[0].is_finite() && r[1].is_finite()))
+                            {
                                 return Err(bad("inlet: mean_velocity_table times must increase strictly and values be finite"));
                             }
                         }
@@ -352,17 +379,30 @@ impl FluidConfig {
         if !(p.nu.is_finite() && p.nu >= 0.0) {
             return Err(bad(format!("physics.nu must be ≥ 0, got {}", p.nu)));
         }
-        if p.gravity.iter().chain(p.pressure_gradient.iter()).any(|v| !v.is_finite()) {
-            return Err(bad("physics.gravity and physics.pressure_gradient must be finite"));
+        if p.gravity
+            .iter()
+            .chain(p.pressure_gradient.iter())
+            .any(|v| !v.is_finite())
+        {
+            return Err(bad(
+                "physics.gravity and physics.pressure_gradient must be finite",
+            ));
         }
         let n = &self.numerics;
         if !(n.dt.is_finite() && n.dt > 0.0) {
             return Err(bad(format!("numerics.dt must be positive, got {}", n.dt)));
         }
         if !(1..=5).contains(&n.n_correctors) {
-            return Err(bad(format!("numerics.n_correctors must be 1..5, got {}", n.n_correctors)));
+            return Err(bad(format!(
+                "numerics.n_correctors must be 1..5, got {}",
+                n.n_correctors
+            )));
         }
-        for (k, v) in [("p_tolerance", n.p_tolerance), ("u_tolerance", n.u_tolerance), ("max_courant", n.max_courant)] {
+        for (k, v) in [
+            ("p_tolerance", n.p_tolerance),
+            ("u_tolerance", n.u_tolerance),
+            ("max_courant", n.max_courant),
+        ] {
             if !(v.is_finite() && v > 0.0) {
                 return Err(bad(format!("numerics.{k} must be positive, got {v}")));
             }
@@ -370,8 +410,14 @@ impl FluidConfig {
         if !(0.0..1.0).contains(&n.p_rel_tol) {
             return Err(bad("numerics.p_rel_tol must be in [0, 1)"));
         }
-        if n.p_max_iter == 0 || n.u_max_iter == 0 || n.cut_cell_samples == 0 || n.cut_face_samples == 0 {
-            return Err(bad("numerics: iteration limits and sample counts must be ≥ 1"));
+        if n.p_max_iter == 0
+            || n.u_max_iter == 0
+            || n.cut_cell_samples == 0
+            || n.cut_face_samples == 0
+        {
+            return Err(bad(
+                "numerics: iteration limits and sample counts must be ≥ 1",
+            ));
         }
         if !(n.min_wall_fraction > 0.0 && n.min_wall_fraction <= 0.5) {
             return Err(bad("numerics.min_wall_fraction must be in (0, 0.5]"));

@@ -33,7 +33,11 @@ impl Grid {
     }
     #[inline]
     pub fn cell_ijk(&self, c: usize) -> [usize; 3] {
-        [c % self.n[0], (c / self.n[0]) % self.n[1], c / (self.n[0] * self.n[1])]
+        [
+            c % self.n[0],
+            (c / self.n[0]) % self.n[1],
+            c / (self.n[0] * self.n[1]),
+        ]
     }
     #[inline]
     pub fn face(&self, a: usize, idx: [usize; 3]) -> usize {
@@ -51,7 +55,9 @@ impl Grid {
     }
     pub fn face_center(&self, a: usize, f: usize) -> [f64; 3] {
         let ijk = self.face_ijk(a, f);
-        std::array::from_fn(|b| self.origin[b] + (ijk[b] as f64 + if b == a { 0.0 } else { 0.5 }) * self.h[b])
+        std::array::from_fn(|b| {
+            self.origin[b] + (ijk[b] as f64 + if b == a { 0.0 } else { 0.5 }) * self.h[b]
+        })
     }
     pub fn cell_volume(&self) -> f64 {
         self.h[0] * self.h[1] * self.h[2]
@@ -84,7 +90,11 @@ impl Grid {
     pub fn cell_faces(&self, a: usize, c: usize) -> (usize, usize) {
         let ijk = self.cell_ijk(c);
         let mut hi = ijk;
-        hi[a] = if self.periodic[a] { (ijk[a] + 1) % self.n[a] } else { ijk[a] + 1 };
+        hi[a] = if self.periodic[a] {
+            (ijk[a] + 1) % self.n[a]
+        } else {
+            ijk[a] + 1
+        };
         (self.face(a, ijk), self.face(a, hi))
     }
 }

@@ -18,7 +18,10 @@ pub mod output;
 pub mod profile;
 pub mod solver;
 
-pub use config::{Bc, Boundaries, Convection, FluidConfig, GridConfig, InletConfig, InletProfile, Numerics, Physics};
+pub use config::{
+    Bc, Boundaries, Convection, FluidConfig, GridConfig, InletConfig, InletProfile, Numerics,
+    Physics,
+};
 pub use grid::Grid;
 pub use linsolve::{SolveError, SolveStats};
 pub use solver::{CouplingInputs, FluidSolver, StepStats};
@@ -30,8 +33,14 @@ pub enum FluidError {
     Config(String),
     #[error(transparent)]
     Geometry(#[from] jamflow_geom::GeomError),
-    #[error("Courant number {courant:.3} exceeds the limit {limit} at step {step} (reduce numerics.dt)")]
-    Courant { courant: f64, limit: f64, step: usize },
+    #[error(
+        "Courant number {courant:.3} exceeds the limit {limit} at step {step} (reduce numerics.dt)"
+    )]
+    Courant {
+        courant: f64,
+        limit: f64,
+        step: usize,
+    },
     #[error("step {step}: {what} solve failed: {source}")]
     Solve {
         step: usize,

@@ -20,7 +20,11 @@ pub struct Stencil {
 
 impl Stencil {
     pub fn new(n: usize) -> Self {
-        Stencil { diag: vec![0.0; n], nb: vec![[NONE; 6]; n], coef: vec![[0.0; 6]; n] }
+        Stencil {
+            diag: vec![0.0; n],
+            nb: vec![[NONE; 6]; n],
+            coef: vec![[0.0; 6]; n],
+        }
     }
     pub fn len(&self) -> usize {
         self.diag.len()
@@ -34,24 +38,43 @@ impl Stencil {
         self.nb[i] = [NONE; 6];
         self.coef[i] = [0.0; 6];
     }
-    /// y = A x
-    pub fn apply(&self, x: &[f64], y: &mut [f64]) {
+    /// Point empty slots at the row itself with a zero coefficient, so that the kernels below run
+    /// without branches (every algorithm here treats such a slot as absent).
+    pub fn finalize(&mut self) {
         for i in 0..self.diag.len() {
-            let mut s = self.diag[i] * x[i];
-            let nb = &self.nb[i];
-            let c = &self.coef[i];
             for q in 0..6 {
-                if nb[q] != NONE {
-                    s += c[q] * x[nb[q] as usize];
+                if self.nb[i][q] == NONE {
+                    self.nb[i][q] = i as u32;
+                    self.coef[i][q] = 0.0;
                 }
             }
-            y[i] = s;
+        }
+    }
+    /// y = A x (requires [`Stencil::finalize`] or NONE-free rows).
+    pub fn apply(&self, x: &[f64], y: &mut [f64]) {
+        for (i, yi) in y.iter_mut().enumerate() {
+            let nb = &self.nb[i];
+            let c = &self.coef[i];
+            let mut s = self.diag[i] * x[i];
+            for q in 0..6 {
+                let j = nb[q];
+                if j != NONE {
+                    s += c[q] * x[j as usize];
+                }
+            }
+            *yi = s;
         }
     }
     /// Σ_j A_ij (row sums), used by the normalisation.
     fn row_sums(&self) -> Vec<f64> {
         (0..self.len())
-            .map(|i| self.diag[i] + (0..6).filter(|&q| self.nb[i][q] != NONE).map(|q| self.coef[i][q]).sum::<f64>())
+            .map(|i| {
+                self.diag[i]
+                    + (0..6)
+                        .filter(|&q| self.nb[i][q] != NONE)
+                        .map(|q| self.coef[i][q])
+                        .sum::<f64>()
+            })
             .collect()
     }
 }
@@ -147,7 +170,10 @@ impl Dic {
                 }
             }
         }
-        let rd = d.iter().map(|&v| if v.abs() > 1e-300 { 1.0 / v } else { 1.0 }).collect();
+        let rd = d
+            .iter()
+            .map(|&v| if v.abs() > 1e-300 { 1.0 / v } else { 1.0 })
+            .collect();
         Dic { rd }
     }
     /// z = M⁻¹ r
@@ -178,7 +204,12 @@ impl Dic {
 }
 
 /// Preconditioned conjugate gradient with DIC. `x` holds the initial guess and the result.
-pub fn pcg(a: &Stencil, b: &[f64], x: &mut [f64], tol: Tolerance) -> Result<SolveStats, SolveError> {
+pub fn pcg(
+    a: &Stencil,
+    b: &[f64],
+    x: &mut [f64],
+    tol: Tolerance,
+) -> Result<SolveStats, SolveError> {
     let n = a.len();
     let rs = a.row_sums();
     let mut r = vec![0.0; n];
@@ -191,10 +222,16 @@ pub fn pcg(a: &Stencil, b: &[f64], x: &mut [f64], tol: Tolerance) -> Result<Solv
     let mut history = vec![res];
     let r0 = res;
     let done = |res: f64, r: &[f64]| {
-        (res <= tol.tol || res <= tol.rel_tol * r0) && tol.abs_sum_tol.map(|t| sum_abs(r) <= t).unwrap_or(true)
+        (res <= tol.tol || res <= tol.rel_tol * r0)
+            && tol.abs_sum_tol.map(|t| sum_abs(r) <= t).unwrap_or(true)
     };
     if done(res, &r) {
-        return Ok(SolveStats { iterations: 0, initial_residual: r0, final_residual: res, history });
+        return Ok(SolveStats {
+            iterations: 0,
+            initial_residual: r0,
+            final_residual: res,
+            history,
+        });
     }
     let pre = Dic::new(a);
     let mut z = vec![0.0; n];
@@ -229,14 +266,24 @@ pub fn pcg(a: &Stencil, b: &[f64], x: &mut [f64], tol: Tolerance) -> Result<Solv
             return Err(fail("PCG", it, tol.tol, history));
         }
         if done(res, &r) {
-            return Ok(SolveStats { iterations: it, initial_residual: r0, final_residual: res, history });
+            return Ok(SolveStats {
+                iterations: it,
+                initial_residual: r0,
+                final_residual: res,
+                history,
+            });
         }
     }
     Err(fail("PCG", tol.max_iter, tol.tol, history))
 }
 
 /// Jacobi-preconditioned BiCGStab for a general (non-symmetric) stencil.
-pub fn bicgstab(a: &Stencil, b: &[f64], x: &mut [f64], tol: Tolerance) -> Result<SolveStats, SolveError> {
+pub fn bicgstab(
+    a: &Stencil,
+    b: &[f64],
+    x: &mut [f64],
+    tol: Tolerance,
+) -> Result<SolveStats, SolveError> {
     let n = a.len();
     let rs = a.row_sums();
     let mut r = vec![0.0; n];
@@ -249,9 +296,18 @@ pub fn bicgstab(a: &Stencil, b: &[f64], x: &mut [f64], tol: Tolerance) -> Result
     let r0n = res;
     let mut history = vec![res];
     if res <= tol.tol || res <= tol.rel_tol * r0n {
-        return Ok(SolveStats { iterations: 0, initial_residual: r0n, final_residual: res, history });
+        return Ok(SolveStats {
+            iterations: 0,
+            initial_residual: r0n,
+            final_residual: res,
+            history,
+        });
     }
-    let dinv: Vec<f64> = a.diag.iter().map(|&d| if d != 0.0 { 1.0 / d } else { 1.0 }).collect();
+    let dinv: Vec<f64> = a
+        .diag
+        .iter()
+        .map(|&d| if d != 0.0 { 1.0 / d } else { 1.0 })
+        .collect();
     let rhat = r.clone();
     let (mut rho, mut alpha, mut omega) = (1.0, 1.0, 1.0);
     let mut v = vec![0.0; n];
@@ -286,7 +342,12 @@ pub fn bicgstab(a: &Stencil, b: &[f64], x: &mut [f64], tol: Tolerance) -> Result
                 x[i] += alpha * y[i];
             }
             history.push(sres);
-            return Ok(SolveStats { iterations: it, initial_residual: r0n, final_residual: sres, history });
+            return Ok(SolveStats {
+                iterations: it,
+                initial_residual: r0n,
+                final_residual: sres,
+                history,
+            });
         }
         for i in 0..n {
             zz[i] = dinv[i] * s[i];
@@ -304,7 +365,12 @@ pub fn bicgstab(a: &Stencil, b: &[f64], x: &mut [f64], tol: Tolerance) -> Result
             return Err(fail("BiCGStab", it, tol.tol, history));
         }
         if res <= tol.tol || res <= tol.rel_tol * r0n {
-            return Ok(SolveStats { iterations: it, initial_residual: r0n, final_residual: res, history });
+            return Ok(SolveStats {
+                iterations: it,
+                initial_residual: r0n,
+                final_residual: res,
+                history,
+            });
         }
     }
     Err(fail("BiCGStab", tol.max_iter, tol.tol, history))
@@ -323,10 +389,24 @@ mod tests {
                     let id = i + n * (j + n * k);
                     a.diag[id] = 6.0;
                     let mut q = 0;
-                    for (di, dj, dk) in [(-1i64, 0i64, 0i64), (1, 0, 0), (0, -1, 0), (0, 1, 0), (0, 0, -1), (0, 0, 1)] {
+                    for (di, dj, dk) in [
+                        (-1i64, 0i64, 0i64),
+                        (1, 0, 0),
+                        (0, -1, 0),
+                        (0, 1, 0),
+                        (0, 0, -1),
+                        (0, 0, 1),
+                    ] {
                         let (ii, jj, kk) = (i as i64 + di, j as i64 + dj, k as i64 + dk);
-                        if ii >= 0 && jj >= 0 && kk >= 0 && ii < n as i64 && jj < n as i64 && kk < n as i64 {
-                            a.nb[id][q] = (ii as usize + n * (jj as usize + n * kk as usize)) as u32;
+                        if ii >= 0
+                            && jj >= 0
+                            && kk >= 0
+                            && ii < n as i64
+                            && jj < n as i64
+                            && kk < n as i64
+                        {
+                            a.nb[id][q] =
+                                (ii as usize + n * (jj as usize + n * kk as usize)) as u32;
                             a.coef[id][q] = -1.0;
                             q += 1;
                         }
@@ -344,10 +424,29 @@ mod tests {
         let mut b = vec![0.0; a.len()];
         a.apply(&xe, &mut b);
         let mut x = vec![0.0; a.len()];
-        let st = pcg(&a, &b, &mut x, Tolerance { tol: 1e-12, rel_tol: 0.0, max_iter: 500, abs_sum_tol: None }).unwrap();
-        let err = x.iter().zip(&xe).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+        let st = pcg(
+            &a,
+            &b,
+            &mut x,
+            Tolerance {
+                tol: 1e-12,
+                rel_tol: 0.0,
+                max_iter: 500,
+                abs_sum_tol: None,
+            },
+        )
+        .unwrap();
+        let err = x
+            .iter()
+            .zip(&xe)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
         assert!(err < 1e-8, "err {err}");
-        assert!(st.iterations < 60, "DIC should need far fewer than n iterations: {}", st.iterations);
+        assert!(
+            st.iterations < 60,
+            "DIC should need far fewer than n iterations: {}",
+            st.iterations
+        );
         assert_eq!(st.history.len(), st.iterations + 1);
     }
 
@@ -366,8 +465,23 @@ mod tests {
         let mut b = vec![0.0; a.len()];
         a.apply(&xe, &mut b);
         let mut x = vec![0.0; a.len()];
-        bicgstab(&a, &b, &mut x, Tolerance { tol: 1e-12, rel_tol: 0.0, max_iter: 500, abs_sum_tol: None }).unwrap();
-        let err = x.iter().zip(&xe).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+        bicgstab(
+            &a,
+            &b,
+            &mut x,
+            Tolerance {
+                tol: 1e-12,
+                rel_tol: 0.0,
+                max_iter: 500,
+                abs_sum_tol: None,
+            },
+        )
+        .unwrap();
+        let err = x
+            .iter()
+            .zip(&xe)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
         assert!(err < 1e-8, "err {err}");
     }
 
@@ -376,7 +490,18 @@ mod tests {
         let a = poisson(10);
         let b = vec![1.0; a.len()];
         let mut x = vec![0.0; a.len()];
-        let e = pcg(&a, &b, &mut x, Tolerance { tol: 1e-14, rel_tol: 0.0, max_iter: 3, abs_sum_tol: None }).unwrap_err();
+        let e = pcg(
+            &a,
+            &b,
+            &mut x,
+            Tolerance {
+                tol: 1e-14,
+                rel_tol: 0.0,
+                max_iter: 3,
+                abs_sum_tol: None,
+            },
+        )
+        .unwrap_err();
         assert_eq!(e.history.len(), 4);
         assert!(e.final_residual > 1e-14);
         assert!(e.to_string().contains("did not converge"));
@@ -397,12 +522,12 @@ pub struct Multigrid {
 fn gs_sweep(a: &Stencil, b: &[f64], x: &mut [f64], forward: bool) {
     let n = a.len();
     let mut body = |i: usize| {
+        let nb = &a.nb[i];
+        let c = &a.coef[i];
         let mut s = b[i];
+        // self-slots (after finalize) have zero coefficients; x[i] is overwritten below
         for q in 0..6 {
-            let j = a.nb[i][q];
-            if j != NONE {
-                s -= a.coef[i][q] * x[j as usize];
-            }
+            s -= c[q] * x[nb[q] as usize];
         }
         x[i] = s / a.diag[i];
     };
@@ -418,6 +543,7 @@ impl Multigrid {
     pub fn new(a: &Stencil, coords: &[[u32; 3]], dims: [usize; 3]) -> Self {
         let mut levels: Vec<(Stencil, Vec<u32>)> = Vec::new();
         let mut cur = a.clone();
+        cur.finalize();
         let mut cc: Vec<[u32; 3]> = coords.to_vec();
         let mut d = dims;
         while cur.len() > 64 && levels.len() < 12 {
@@ -452,12 +578,15 @@ impl Multigrid {
                     if jc as usize == ic {
                         coarse.diag[ic] += c;
                     } else {
-                        let slot = (0..6).find(|&s| coarse.nb[ic][s] == jc || coarse.nb[ic][s] == NONE).unwrap_or(5);
+                        let slot = (0..6)
+                            .find(|&s| coarse.nb[ic][s] == jc || coarse.nb[ic][s] == NONE)
+                            .unwrap_or(5);
                         coarse.nb[ic][slot] = jc;
                         coarse.coef[ic][slot] += c;
                     }
                 }
             }
+            coarse.finalize();
             levels.push((std::mem::replace(&mut cur, coarse), agg));
             cc = ncoords;
             d = dc;
@@ -509,14 +638,26 @@ pub enum Precond<'a> {
 }
 
 /// Preconditioned CG with the chosen preconditioner.
-pub fn pcg_with(a: &Stencil, b: &[f64], x: &mut [f64], tol: Tolerance, pre: Precond) -> Result<SolveStats, SolveError> {
+pub fn pcg_with(
+    a: &Stencil,
+    b: &[f64],
+    x: &mut [f64],
+    tol: Tolerance,
+    pre: Precond,
+) -> Result<SolveStats, SolveError> {
     match pre {
         Precond::Dic => pcg(a, b, x, tol),
         Precond::Multigrid(mg) => pcg_generic(a, b, x, tol, |r, z| mg.apply(r, z)),
     }
 }
 
-fn pcg_generic<F: Fn(&[f64], &mut [f64])>(a: &Stencil, b: &[f64], x: &mut [f64], tol: Tolerance, pre: F) -> Result<SolveStats, SolveError> {
+fn pcg_generic<F: Fn(&[f64], &mut [f64])>(
+    a: &Stencil,
+    b: &[f64],
+    x: &mut [f64],
+    tol: Tolerance,
+    pre: F,
+) -> Result<SolveStats, SolveError> {
     let n = a.len();
     let rs = a.row_sums();
     let mut r = vec![0.0; n];
@@ -529,10 +670,16 @@ fn pcg_generic<F: Fn(&[f64], &mut [f64])>(a: &Stencil, b: &[f64], x: &mut [f64],
     let mut history = vec![res];
     let r0 = res;
     let done = |res: f64, r: &[f64]| {
-        (res <= tol.tol || res <= tol.rel_tol * r0) && tol.abs_sum_tol.map(|t| sum_abs(r) <= t).unwrap_or(true)
+        (res <= tol.tol || res <= tol.rel_tol * r0)
+            && tol.abs_sum_tol.map(|t| sum_abs(r) <= t).unwrap_or(true)
     };
     if done(res, &r) {
-        return Ok(SolveStats { iterations: 0, initial_residual: r0, final_residual: res, history });
+        return Ok(SolveStats {
+            iterations: 0,
+            initial_residual: r0,
+            final_residual: res,
+            history,
+        });
     }
     let mut z = vec![0.0; n];
     let mut p = vec![0.0; n];
@@ -566,7 +713,12 @@ fn pcg_generic<F: Fn(&[f64], &mut [f64])>(a: &Stencil, b: &[f64], x: &mut [f64],
             return Err(fail("PCG-MG", it, tol.tol, history));
         }
         if done(res, &r) {
-            return Ok(SolveStats { iterations: it, initial_residual: r0, final_residual: res, history });
+            return Ok(SolveStats {
+                iterations: it,
+                initial_residual: r0,
+                final_residual: res,
+                history,
+            });
         }
     }
     Err(fail("PCG-MG", tol.max_iter, tol.tol, history))
@@ -589,10 +741,24 @@ mod mg_tests {
                         coords.push([i as u32, j as u32, k as u32]);
                         a.diag[id] = if i == 0 { 1.0 } else { 0.0 }; // Dirichlet-ish at x = 0
                         let mut q = 0;
-                        for (di, dj, dk) in [(-1i64, 0i64, 0i64), (1, 0, 0), (0, -1, 0), (0, 1, 0), (0, 0, -1), (0, 0, 1)] {
+                        for (di, dj, dk) in [
+                            (-1i64, 0i64, 0i64),
+                            (1, 0, 0),
+                            (0, -1, 0),
+                            (0, 1, 0),
+                            (0, 0, -1),
+                            (0, 0, 1),
+                        ] {
                             let (ii, jj, kk) = (i as i64 + di, j as i64 + dj, k as i64 + dk);
-                            if ii >= 0 && jj >= 0 && kk >= 0 && ii < n as i64 && jj < n as i64 && kk < n as i64 {
-                                a.nb[id][q] = (ii as usize + n * (jj as usize + n * kk as usize)) as u32;
+                            if ii >= 0
+                                && jj >= 0
+                                && kk >= 0
+                                && ii < n as i64
+                                && jj < n as i64
+                                && kk < n as i64
+                            {
+                                a.nb[id][q] =
+                                    (ii as usize + n * (jj as usize + n * kk as usize)) as u32;
                                 a.coef[id][q] = -1.0;
                                 a.diag[id] += 1.0;
                                 q += 1;
@@ -601,20 +767,109 @@ mod mg_tests {
                     }
                 }
             }
-            let xe: Vec<f64> = (0..a.len()).map(|i| ((i * 7919) % 101) as f64 / 50.0 - 1.0).collect();
+            let xe: Vec<f64> = (0..a.len())
+                .map(|i| ((i * 7919) % 101) as f64 / 50.0 - 1.0)
+                .collect();
             let mut b = vec![0.0; a.len()];
             a.apply(&xe, &mut b);
             let mut x = vec![0.0; a.len()];
             let coords_ref = &coords;
             let mg = Multigrid::new(&a, coords_ref, [n, n, n]);
-            let st = pcg_with(&a, &b, &mut x, Tolerance { tol: 1e-10, rel_tol: 0.0, max_iter: 500, abs_sum_tol: None }, Precond::Multigrid(&mg)).unwrap();
-            let err = x.iter().zip(&xe).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+            let st = pcg_with(
+                &a,
+                &b,
+                &mut x,
+                Tolerance {
+                    tol: 1e-10,
+                    rel_tol: 0.0,
+                    max_iter: 500,
+                    abs_sum_tol: None,
+                },
+                Precond::Multigrid(&mg),
+            )
+            .unwrap();
+            let err = x
+                .iter()
+                .zip(&xe)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max);
             assert!(err < 1e-6, "n {n}: err {err}");
             let mut x2 = vec![0.0; a.len()];
-            let st2 = pcg(&a, &b, &mut x2, Tolerance { tol: 1e-10, rel_tol: 0.0, max_iter: 2000, abs_sum_tol: None }).unwrap();
-            assert!(st.iterations < st2.iterations, "MG {} vs DIC {}", st.iterations, st2.iterations);
+            let st2 = pcg(
+                &a,
+                &b,
+                &mut x2,
+                Tolerance {
+                    tol: 1e-10,
+                    rel_tol: 0.0,
+                    max_iter: 2000,
+                    abs_sum_tol: None,
+                },
+            )
+            .unwrap();
+            assert!(
+                st.iterations < st2.iterations,
+                "MG {} vs DIC {}",
+                st.iterations,
+                st2.iterations
+            );
             its.push(st.iterations);
         }
-        assert!(its[1] <= 2 * its[0], "iterations grow too fast with size: {its:?}");
+        assert!(
+            its[1] <= 2 * its[0],
+            "iterations grow too fast with size: {its:?}"
+        );
     }
+}
+
+/// Symmetric Gauss–Seidel iterations (as OpenFOAM's `smoothSolver symGaussSeidel`) until the
+/// normalised residual reaches the tolerance; falls back to BiCGStab after `max_sweeps` sweeps
+/// (for weakly diagonally dominant systems such as steady-state steps with a very large Δt).
+pub fn sgs_or_bicgstab(
+    a: &Stencil,
+    b: &[f64],
+    x: &mut [f64],
+    tol: Tolerance,
+    max_sweeps: usize,
+) -> Result<SolveStats, SolveError> {
+    let n = a.len();
+    let rs = a.row_sums();
+    let mut r = vec![0.0; n];
+    a.apply(x, &mut r);
+    let nf = norm_factor(a, x, b, &r, &rs);
+    let res0 = (0..n).map(|i| (b[i] - r[i]).abs()).sum::<f64>() / nf;
+    let mut history = vec![res0];
+    if res0 <= tol.tol {
+        return Ok(SolveStats {
+            iterations: 0,
+            initial_residual: res0,
+            final_residual: res0,
+            history,
+        });
+    }
+    for it in 1..=max_sweeps {
+        gs_sweep(a, b, x, true);
+        gs_sweep(a, b, x, false);
+        a.apply(x, &mut r);
+        let res = (0..n).map(|i| (b[i] - r[i]).abs()).sum::<f64>() / nf;
+        history.push(res);
+        if !res.is_finite() {
+            break;
+        }
+        if res <= tol.tol {
+            return Ok(SolveStats {
+                iterations: it,
+                initial_residual: res0,
+                final_residual: res,
+                history,
+            });
+        }
+        if it >= 3 && res > 0.5 * history[it - 1] {
+            break; // slow convergence: switch to the Krylov solver
+        }
+    }
+    let mut st = bicgstab(a, b, x, tol)?;
+    st.iterations += history.len() - 1;
+    st.initial_residual = res0;
+    Ok(st)
 }

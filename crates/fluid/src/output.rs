@@ -17,7 +17,12 @@ pub struct VtkSeries {
     frames: Vec<(f64, String)>,
 }
 
-fn write_array<W: Write>(w: &mut W, name: &str, ncomp: usize, vals: impl Iterator<Item = f64>) -> std::io::Result<()> {
+fn write_array<W: Write>(
+    w: &mut W,
+    name: &str,
+    ncomp: usize,
+    vals: impl Iterator<Item = f64>,
+) -> std::io::Result<()> {
     writeln!(w, "<DataArray type=\"Float64\" Name=\"{name}\" NumberOfComponents=\"{ncomp}\" format=\"ascii\">")?;
     for (i, v) in vals.enumerate() {
         write!(w, "{v:.9e}")?;
@@ -33,27 +38,50 @@ pub fn write_vtr(path: &Path, s: &FluidSolver) -> std::io::Result<()> {
     let nc = g.ncells();
     atomic_write_with(path, |w| {
         writeln!(w, "<?xml version=\"1.0\"?>")?;
-        writeln!(w, "<VTKFile type=\"RectilinearGrid\" version=\"0.1\" byte_order=\"LittleEndian\">")?;
+        writeln!(
+            w,
+            "<VTKFile type=\"RectilinearGrid\" version=\"0.1\" byte_order=\"LittleEndian\">"
+        )?;
         let ext = format!("0 {} 0 {} 0 {}", g.n[0], g.n[1], g.n[2]);
-        writeln!(w, "<RectilinearGrid WholeExtent=\"{ext}\">\n<Piece Extent=\"{ext}\">")?;
+        writeln!(
+            w,
+            "<RectilinearGrid WholeExtent=\"{ext}\">\n<Piece Extent=\"{ext}\">"
+        )?;
         writeln!(w, "<CellData Scalars=\"p\" Vectors=\"U\">")?;
         write_array(w, "p", 1, s.pressure().iter().copied())?;
         write_array(w, "U", 3, (0..nc).flat_map(|c| s.cell_velocity(c)))?;
         write_array(w, "phi_f", 1, s.inputs().phi_f.iter().copied())?;
         write_array(w, "cut_fraction", 1, s.cut_fraction().iter().copied())?;
         let f = &s.inputs().force;
-        write_array(w, "force_density", 3, (0..nc).flat_map(|c| [f[0][c], f[1][c], f[2][c]]))?;
+        write_array(
+            w,
+            "force_density",
+            3,
+            (0..nc).flat_map(|c| [f[0][c], f[1][c], f[2][c]]),
+        )?;
         writeln!(w, "</CellData>\n<Coordinates>")?;
         for (a, name) in ["x", "y", "z"].iter().enumerate() {
-            write_array(w, name, 1, (0..=g.n[a]).map(|i| g.origin[a] + i as f64 * g.h[a]))?;
+            write_array(
+                w,
+                name,
+                1,
+                (0..=g.n[a]).map(|i| g.origin[a] + i as f64 * g.h[a]),
+            )?;
         }
-        writeln!(w, "</Coordinates>\n</Piece>\n</RectilinearGrid>\n</VTKFile>")
+        writeln!(
+            w,
+            "</Coordinates>\n</Piece>\n</RectilinearGrid>\n</VTKFile>"
+        )
     })
 }
 
 impl VtkSeries {
     pub fn new(dir: impl Into<PathBuf>, stem: &str) -> Self {
-        VtkSeries { dir: dir.into(), stem: stem.to_string(), frames: Vec::new() }
+        VtkSeries {
+            dir: dir.into(),
+            stem: stem.to_string(),
+            frames: Vec::new(),
+        }
     }
 
     /// Write the current state as a new frame and rewrite the `.pvd` index.
@@ -67,7 +95,10 @@ impl VtkSeries {
         atomic_write_with(&pvd, |w| {
             writeln!(w, "<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\" version=\"0.1\">\n<Collection>")?;
             for (t, f) in &frames {
-                writeln!(w, "<DataSet timestep=\"{t:.9e}\" group=\"\" part=\"0\" file=\"{f}\"/>")?;
+                writeln!(
+                    w,
+                    "<DataSet timestep=\"{t:.9e}\" group=\"\" part=\"0\" file=\"{f}\"/>"
+                )?;
             }
             writeln!(w, "</Collection>\n</VTKFile>")
         })?;

@@ -44,7 +44,8 @@ pub fn duct_face_average_coeff(a: f64, b: f64, y1: f64, y2: f64, z1: f64, z2: f6
         let k = n * PI / (2.0 * a);
         let sign = if m % 2 == 0 { 1.0 } else { -1.0 };
         let cy = ((k * y2).sin() - (k * y1).sin()) / (k * (y2 - y1));
-        let cz = 1.0 - (sinh_over_cosh(k * z2, k * b) - sinh_over_cosh(k * z1, k * b)) / (k * (z2 - z1));
+        let cz =
+            1.0 - (sinh_over_cosh(k * z2, k * b) - sinh_over_cosh(k * z1, k * b)) / (k * (z2 - z1));
         s += sign / n.powi(3) * cy * cz;
     }
     16.0 * a * a / PI.powi(3) * s
@@ -73,8 +74,16 @@ mod tests {
 
     #[test]
     fn series_reproduces_shah_london_constants() {
-        assert!((square_duct_umax_ratio() - 2.0963).abs() < 1e-4, "{}", square_duct_umax_ratio());
-        assert!((duct_darcy_f_re(1.0, 1.0) - 56.91).abs() < 0.01, "{}", duct_darcy_f_re(1.0, 1.0));
+        assert!(
+            (square_duct_umax_ratio() - 2.0963).abs() < 1e-4,
+            "{}",
+            square_duct_umax_ratio()
+        );
+        assert!(
+            (duct_darcy_f_re(1.0, 1.0) - 56.91).abs() < 0.01,
+            "{}",
+            duct_darcy_f_re(1.0, 1.0)
+        );
     }
 
     #[test]
@@ -90,6 +99,10 @@ mod tests {
             }
         }
         let mean = s / (n * n) as f64;
-        assert!((mean / duct_mean_coeff(a, b) - 1.0).abs() < 1e-9, "{}", mean / duct_mean_coeff(a, b));
+        assert!(
+            (mean / duct_mean_coeff(a, b) - 1.0).abs() < 1e-9,
+            "{}",
+            mean / duct_mean_coeff(a, b)
+        );
     }
 }

@@ -6,7 +6,7 @@ use jamflow_geom::{CutCells, CutGrid, Solid};
 
 use crate::config::{Bc, Convection, FluidConfig, InletConfig, InletProfile};
 use crate::grid::Grid;
-use crate::linsolve::{bicgstab, pcg_with, Multigrid, Precond, Stencil, Tolerance, NONE};
+use crate::linsolve::{pcg_with, sgs_or_bicgstab, Multigrid, Precond, Stencil, Tolerance, NONE};
 use crate::profile;
 use crate::FluidError;
 
@@ -108,7 +108,8 @@ impl FluidSolver {
     pub fn new(cfg: FluidConfig) -> Result<Self, FluidError> {
         cfg.validate()?;
         let g = &cfg.grid;
-        let periodic: [bool; 3] = std::array::from_fn(|a| matches!(cfg.boundaries.get(a, 0), Bc::Periodic));
+        let periodic: [bool; 3] =
+            std::array::from_fn(|a| matches!(cfg.boundaries.get(a, 0), Bc::Periodic));
         let grid = Grid {
             n: g.cells,
             origin: g.origin,
@@ -119,12 +120,19 @@ impl FluidSolver {
         let cut = solid.as_ref().map(|s| {
             CutCells::compute(
                 s,
-                CutGrid { origin: grid.origin, h: grid.h, n: grid.n },
+                CutGrid {
+                    origin: grid.origin,
+                    h: grid.h,
+                    n: grid.n,
+                },
                 cfg.numerics.cut_cell_samples,
                 cfg.numerics.cut_face_samples,
             )
         });
-        let volume_fraction = cut.as_ref().map(|c| c.volume.clone()).unwrap_or_else(|| vec![1.0; grid.ncells()]);
+        let volume_fraction = cut
+            .as_ref()
+            .map(|c| c.volume.clone())
+            .unwrap_or_else(|| vec![1.0; grid.ncells()]);
         let theta_min = cfg.numerics.min_wall_fraction;
         let sdf = |p: [f64; 3]| solid.as_ref().map(|s| s.distance(p)).unwrap_or(1.0);
 
@@ -144,7 +152,12 @@ impl FluidSolver {
                 row: vec![NONE; nfa],
                 rows: Vec::new(),
             };
-            let cdims = CutGrid { origin: grid.origin, h: grid.h, n: grid.n }.face_dims(a);
+            let cdims = CutGrid {
+                origin: grid.origin,
+                h: grid.h,
+                n: grid.n,
+            }
+            .face_dims(a);
             for f in 0..nfa {
                 let idx = grid.face_ijk(a, f);
                 let (lo, hi) = grid.face_cells(a, idx);
@@ -228,7 +241,11 @@ impl FluidSolver {
                             dir[d] = if s == 0 { -h } else { h };
                             for _ in 0..40 {
                                 let tm = 0.5 * (t0 + t1);
-                                let q = [pc[0] + tm * dir[0], pc[1] + tm * dir[1], pc[2] + tm * dir[2]];
+                                let q = [
+                                    pc[0] + tm * dir[0],
+                                    pc[1] + tm * dir[1],
+                                    pc[2] + tm * dir[2],
+                                ];
                                 if sdf(q) > 0.0 {
                                     t0 = tm;
                                 } else {
@@ -246,7 +263,9 @@ impl FluidSolver {
             }
             faces.push(fs);
         }
-        let faces: [FaceSet; 3] = faces.try_into().map_err(|_| FluidError::Config("internal".into()))?;
+        let faces: [FaceSet; 3] = faces
+            .try_into()
+            .map_err(|_| FluidError::Config("internal".into()))?;
 
         // Inlets
         let mut inlets = Vec::new();
@@ -273,10 +292,12 @@ impl FluidSolver {
                             let shape = match ic.profile {
                                 InletProfile::Uniform => 1.0,
                                 InletProfile::ParabolaProduct => {
-                                    2.25 * profile::parabola_average(y1 / ha, y2 / ha) * profile::parabola_average(z1 / hb, z2 / hb)
+                                    2.25 * profile::parabola_average(y1 / ha, y2 / ha)
+                                        * profile::parabola_average(z1 / hb, z2 / hb)
                                 }
                                 InletProfile::SquareDuctExact => {
-                                    profile::duct_face_average_coeff(ha, hb, y1, y2, z1, z2) / mean_c
+                                    profile::duct_face_average_coeff(ha, hb, y1, y2, z1, z2)
+                                        / mean_c
                                 }
                             };
                             if faces[a].open[f] > 0.0 {
@@ -284,7 +305,12 @@ impl FluidSolver {
                             }
                         }
                     }
-                    inlets.push(Inlet { axis: a, sign: if s == 0 { 1.0 } else { -1.0 }, cfg: ic.clone(), faces: list });
+                    inlets.push(Inlet {
+                        axis: a,
+                        sign: if s == 0 { 1.0 } else { -1.0 },
+                        cfg: ic.clone(),
+                        faces: list,
+                    });
                 }
             }
         }
@@ -310,7 +336,11 @@ impl FluidSolver {
                 pcells.push(c as u32);
             }
         }
-        let ref_cell = if has_outlet || pcells.is_empty() { None } else { Some(0) };
+        let ref_cell = if has_outlet || pcells.is_empty() {
+            None
+        } else {
+            Some(0)
+        };
         let u: [Vec<f64>; 3] = std::array::from_fn(|a| vec![0.0; grid.nfaces(a)]);
         let mut solver = FluidSolver {
             inputs: CouplingInputs {
@@ -323,7 +353,13 @@ impl FluidSolver {
             phif: std::array::from_fn(|a| vec![1.0; grid.nfaces(a)]),
             pmat: Stencil::new(pcells.len()),
             prhs: vec![0.0; pcells.len()],
-            pcoords: pcells.iter().map(|&c| { let q = grid.cell_ijk(c as usize); [q[0] as u32, q[1] as u32, q[2] as u32] }).collect(),
+            pcoords: pcells
+                .iter()
+                .map(|&c| {
+                    let q = grid.cell_ijk(c as usize);
+                    [q[0] as u32, q[1] as u32, q[2] as u32]
+                })
+                .collect(),
             cfl: std::array::from_fn(|a| (0..nc).map(|c| grid.cell_faces(a, c).0 as u32).collect()),
             cfh: std::array::from_fn(|a| (0..nc).map(|c| grid.cell_faces(a, c).1 as u32).collect()),
             ucell: std::array::from_fn(|_| vec![0.0; nc]),
@@ -444,14 +480,34 @@ impl FluidSolver {
     fn check_inputs(&self) -> Result<(), FluidError> {
         let nc = self.grid.ncells();
         let inp = &self.inputs;
-        if inp.phi_f.len() != nc || inp.u_s.iter().chain(inp.force.iter()).any(|v| v.len() != nc) {
-            return Err(FluidError::Input { what: "lengths", msg: format!("every field needs {nc} cells") });
+        if inp.phi_f.len() != nc
+            || inp
+                .u_s
+                .iter()
+                .chain(inp.force.iter())
+                .any(|v| v.len() != nc)
+        {
+            return Err(FluidError::Input {
+                what: "lengths",
+                msg: format!("every field needs {nc} cells"),
+            });
         }
         if let Some(c) = inp.phi_f.iter().position(|&x| !(x > 0.0 && x <= 1.0)) {
-            return Err(FluidError::Input { what: "phi_f", msg: format!("cell {c} has φ_f = {} outside (0, 1]", inp.phi_f[c]) });
+            return Err(FluidError::Input {
+                what: "phi_f",
+                msg: format!("cell {c} has φ_f = {} outside (0, 1]", inp.phi_f[c]),
+            });
         }
-        if inp.u_s.iter().chain(inp.force.iter()).any(|v| v.iter().any(|x| !x.is_finite())) {
-            return Err(FluidError::Input { what: "u_s/force", msg: "non-finite value".into() });
+        if inp
+            .u_s
+            .iter()
+            .chain(inp.force.iter())
+            .any(|v| v.iter().any(|x| !x.is_finite()))
+        {
+            return Err(FluidError::Input {
+                what: "u_s/force",
+                msg: "non-finite value".into(),
+            });
         }
         Ok(())
     }
@@ -491,19 +547,32 @@ impl FluidSolver {
         let t_new = self.time + dt;
         let courant = self.courant();
         if !courant.is_finite() {
-            return Err(FluidError::NonFinite { step, what: "velocity" });
+            return Err(FluidError::NonFinite {
+                step,
+                what: "velocity",
+            });
         }
         if courant > nm.max_courant {
-            return Err(FluidError::Courant { courant, limit: nm.max_courant, step });
+            return Err(FluidError::Courant {
+                courant,
+                limit: nm.max_courant,
+                step,
+            });
         }
         self.apply_inlets(t_new);
         let grid = self.grid;
-        let mut stats = StepStats { step, time: t_new, courant, ..Default::default() };
+        let mut stats = StepStats {
+            step,
+            time: t_new,
+            courant,
+            ..Default::default()
+        };
 
         for d in 0..3 {
             let mut uc = std::mem::take(&mut self.ucell[d]);
             for (c, v) in uc.iter_mut().enumerate() {
-                *v = 0.5 * (self.u[d][self.cfl[d][c] as usize] + self.u[d][self.cfh[d][c] as usize]);
+                *v =
+                    0.5 * (self.u[d][self.cfl[d][c] as usize] + self.u[d][self.cfh[d][c] as usize]);
             }
             self.ucell[d] = uc;
         }
@@ -533,7 +602,11 @@ impl FluidSolver {
                 let mut coefs = [0.0; 6];
                 let mut ns = 0;
                 for d in 0..3 {
-                    let v = if d == a { uo } else { avg2(self.cell_adv(d, l), self.cell_adv(d, r)) };
+                    let v = if d == a {
+                        uo
+                    } else {
+                        avg2(self.cell_adv(d, l), self.cell_adv(d, r))
+                    };
                     let (sm, sp) = (2 * d, 2 * d + 1);
                     let (hm, hp) = (fs.dist[f][sm], fs.dist[f][sp]);
                     let cm = 2.0 * nu / (hm * (hm + hp));
@@ -574,6 +647,7 @@ impl FluidSolver {
                 mat.coef[row] = coefs;
                 rhs[row] = b;
             }
+            mat.finalize();
             self.mom[a] = mat;
             self.rhs[a] = rhs;
             self.phif[a] = phif;
@@ -583,15 +657,29 @@ impl FluidSolver {
         if nm.momentum_predictor {
             for a in 0..3 {
                 let rows = &self.faces[a].rows;
-                let b: Vec<f64> = rows.iter().enumerate().map(|(r, &f)| self.rhs[a][r] - self.grad_p(a, f as usize) / rho).collect();
+                let b: Vec<f64> = rows
+                    .iter()
+                    .enumerate()
+                    .map(|(r, &f)| self.rhs[a][r] - self.grad_p(a, f as usize) / rho)
+                    .collect();
                 let mut x: Vec<f64> = rows.iter().map(|&f| self.u[a][f as usize]).collect();
-                let st = bicgstab(
+                let st = sgs_or_bicgstab(
                     &self.mom[a],
                     &b,
                     &mut x,
-                    Tolerance { tol: nm.u_tolerance, rel_tol: 0.0, max_iter: nm.u_max_iter, abs_sum_tol: None },
+                    Tolerance {
+                        tol: nm.u_tolerance,
+                        rel_tol: 0.0,
+                        max_iter: nm.u_max_iter,
+                        abs_sum_tol: None,
+                    },
+                    20,
                 )
-                .map_err(|e| FluidError::Solve { step, what: "momentum", source: e })?;
+                .map_err(|e| FluidError::Solve {
+                    step,
+                    what: "momentum",
+                    source: e,
+                })?;
                 stats.u_iterations[a] = st.iterations;
                 for (r, &f) in self.faces[a].rows.iter().enumerate() {
                     self.u[a][f as usize] = x[r];
@@ -644,11 +732,14 @@ impl FluidSolver {
         if let Some(rc) = self.ref_cell {
             pm.diag[rc] *= 2.0;
         }
+        pm.finalize();
         self.pmat = pm;
 
         let mg = match nm.p_preconditioner {
             crate::config::PressurePreconditioner::Dic => None,
-            crate::config::PressurePreconditioner::Multigrid => Some(Multigrid::new(&self.pmat, &self.pcoords, grid.n)),
+            crate::config::PressurePreconditioner::Multigrid => {
+                Some(Multigrid::new(&self.pmat, &self.pcoords, grid.n))
+            }
         };
         // ---- PISO correctors ----
         let mut ut: [Vec<f64>; 3] = std::array::from_fn(|a| vec![0.0; grid.nfaces(a)]);
@@ -673,7 +764,8 @@ impl FluidSolver {
                     let mut fl = fs.open[f] * ar * pf * ut[a][f];
                     let (l, r) = (fs.lo[f], fs.hi[f]);
                     if l != NONE && r != NONE {
-                        let us = 0.5 * (self.inputs.u_s[a][l as usize] + self.inputs.u_s[a][r as usize]);
+                        let us =
+                            0.5 * (self.inputs.u_s[a][l as usize] + self.inputs.u_s[a][r as usize]);
                         fl += fs.open[f] * ar * (1.0 - pf) * us;
                     }
                     flux[a][f] = fl;
@@ -710,7 +802,11 @@ impl FluidSolver {
             inflow_ref = qin;
             let abs_sum_tol = if last {
                 nm.mass_tolerance.map(|m| {
-                    let q = if qin > 0.0 { qin } else { self.prhs.iter().map(|x| x.abs()).sum::<f64>().max(1e-300) };
+                    let q = if qin > 0.0 {
+                        qin
+                    } else {
+                        self.prhs.iter().map(|x| x.abs()).sum::<f64>().max(1e-300)
+                    };
                     m * q
                 })
             } else {
@@ -727,7 +823,11 @@ impl FluidSolver {
                 Some(m) => Precond::Multigrid(m),
             };
             let res = pcg_with(&self.pmat, &self.prhs, &mut pc, tol, pre);
-            let st = res.map_err(|e| FluidError::Solve { step, what: "pressure", source: e })?;
+            let st = res.map_err(|e| FluidError::Solve {
+                step,
+                what: "pressure",
+                source: e,
+            })?;
             for (r, &c) in self.pcells.iter().enumerate() {
                 self.p[c as usize] = pc[r];
             }
@@ -742,15 +842,28 @@ impl FluidSolver {
                 }
             }
         }
-        if self.u.iter().any(|v| v.iter().any(|x| !x.is_finite())) || self.p.iter().any(|x| !x.is_finite()) {
-            return Err(FluidError::NonFinite { step, what: "velocity or pressure" });
+        if self.u.iter().any(|v| v.iter().any(|x| !x.is_finite()))
+            || self.p.iter().any(|x| !x.is_finite())
+        {
+            return Err(FluidError::NonFinite {
+                step,
+                what: "velocity or pressure",
+            });
         }
         self.time = t_new;
         self.step = step;
         let (qi, qo) = self.boundary_fluxes();
         stats.inflow = qi;
-        stats.mass_imbalance = if qi > 0.0 { (qi - qo).abs() / qi } else { (qi - qo).abs() };
-        let qref = if inflow_ref > 0.0 { inflow_ref } else { self.reference_flux() };
+        stats.mass_imbalance = if qi > 0.0 {
+            (qi - qo).abs() / qi
+        } else {
+            (qi - qo).abs()
+        };
+        let qref = if inflow_ref > 0.0 {
+            inflow_ref
+        } else {
+            self.reference_flux()
+        };
         let div = self.mixture_divergence();
         stats.max_divergence = div.iter().fold(0.0f64, |m, v| m.max(v.abs())) / qref.max(1e-300);
         self.last = stats.clone();
@@ -812,7 +925,8 @@ impl FluidSolver {
                 let (l, r) = (fs.lo[f], fs.hi[f]);
                 let mut q = self.face_flux(a, f);
                 if l != NONE && r != NONE {
-                    let us = 0.5 * (self.inputs.u_s[a][l as usize] + self.inputs.u_s[a][r as usize]);
+                    let us =
+                        0.5 * (self.inputs.u_s[a][l as usize] + self.inputs.u_s[a][r as usize]);
                     q += fs.open[f] * ar * (1.0 - self.phif[a][f]) * us;
                 }
                 if l != NONE {

@@ -1,0 +1,219 @@
+//! Physics tests of the fluid solver: analytic solutions, convergence orders, conservation.
+
+use jamflow_fluid::cases::*;
+use jamflow_fluid::*;
+use jamflow_geom::PipeShape;
+
+#[test]
+fn square_duct_developed_flow_converges_at_second_order_to_the_series_solution() {
+    let er = profile::square_duct_umax_ratio();
+    let ef = profile::duct_darcy_f_re(1.0, 1.0);
+    let mut e_f = Vec::new();
+    let mut e_r = Vec::new();
+    for n in [9, 18, 36] {
+        let d = square_duct_developed(n).unwrap();
+        e_f.push(2.0 / d.mean_velocity / ef - 1.0);
+        e_r.push(d.umax_ratio / er - 1.0);
+    }
+    assert!(
+        e_f[2].abs() < 0.01 && e_r[2].abs() < 0.01,
+        "36x36 errors {e_f:?} {e_r:?}"
+    );
+    assert!(
+        observed_order(&e_f) >= 1.8,
+        "fRe order {}",
+        observed_order(&e_f)
+    );
+    assert!(
+        observed_order(&e_r) >= 1.8,
+        "umax order {}",
+        observed_order(&e_r)
+    );
+}
+
+#[test]
+fn embedded_circular_pipe_gives_hagen_poiseuille_flow_rate() {
+    let q = hagen_poiseuille_q();
+    let e: Vec<f64> = [8, 16, 32]
+        .iter()
+        .map(|&n| pipe_embedded(n).unwrap().flow_rate / q - 1.0)
+        .collect();
+    assert!(e[1].abs() < 0.02, "16 cells: {e:?}");
+    assert!(
+        observed_order(&e) >= 1.5,
+        "order {} from {e:?}",
+        observed_order(&e)
+    );
+}
+
+#[test]
+fn mixture_continuity_holds_to_solver_tolerance_with_moving_solid_fraction() {
+    let (mi, md) = mass_conservation(8, 1e-10).unwrap();
+    assert!(mi < 1e-8, "in-out imbalance {mi}");
+    assert!(md < 1e-8, "max mixture divergence {md}");
+}
+
+#[test]
+fn darcy_drag_gives_the_analytic_pressure_gradient() {
+    let (m, x) = darcy(0.5, 1e4, 0.01).unwrap();
+    assert!((m / x - 1.0).abs() < 1e-6, "{m} vs {x}");
+    let (m, x) = darcy(0.8, 3e3, 0.02).unwrap();
+    assert!((m / x - 1.0).abs() < 1e-6, "{m} vs {x}");
+}
+
+#[test]
+fn manufactured_vans_solution_with_variable_phi_f_converges_at_second_order() {
+    let e16 = mms_vans(16).unwrap();
+    let e32 = mms_vans(32).unwrap();
+    let order = (e16 / e32).log2();
+    assert!(order > 1.8, "errors {e16} {e32}, order {order}");
+}
+
+#[test]
+fn exact_inlet_profile_has_the_prescribed_mean_and_follows_the_time_table() {
+    let mut cfg = orifice_config(
+        1,
+        0.1,
+        PipeShape::Circle,
+        InletProfile::SquareDuctExact,
+        1e-4,
+    );
+    let s = FluidSolver::new(cfg.clone()).unwrap();
+    assert!((s.inlet_imposed_mean(0).unwrap() / 0.1 - 1.0).abs() < 1e-6);
+    cfg.boundaries.x_min = Bc::Inlet(InletConfig {
+        profile: InletProfile::ParabolaProduct,
+        mean_velocity: None,
+        mean_velocity_table: Some(vec![[0.0, 0.0], [1e-3, 0.2]]),
+    });
+    let mut s = FluidSolver::new(cfg).unwrap();
+    for _ in 0..5 {
+        s.step().unwrap();
+    }
+    // t = 5e-4 s: mean 0.1 m/s
+    assert!(
+        (s.inlet_imposed_mean(0).unwrap() / 0.1 - 1.0).abs() < 1e-9,
+        "{:?}",
+        s.inlet_imposed_mean(0)
+    );
+}
+
+#[test]
+fn square_pipe_orifice_pressure_drop_on_the_paper_grid_is_in_the_v11_band() {
+    let r = orifice_dp(1, 0.3, PipeShape::Square, Convection::Upwind, 2.0).unwrap();
+    let (e, _, _) = v11_expected_dp(0.3, PipeShape::Square);
+    assert!((r.dp_mean / e - 1.0).abs() < 0.4, "dP {} vs {e}", r.dp_mean);
+    assert!(r.max_mass_imbalance < 1e-8);
+}
+
+fn base_cfg() -> FluidConfig {
+    let toml_text = r#"
+[grid]
+cells = [4, 3, 3]
+size = [0.004, 0.003, 0.003]
+[boundaries]
+x_min = { type = "inlet", profile = "uniform", mean_velocity = 0.01 }
+x_max = { type = "outlet" }
+[numerics]
+dt = 1e-4
+"#;
+    toml::from_str(toml_text).unwrap()
+}
+
+#[test]
+fn bad_configurations_and_inputs_give_clear_errors_not_panics() {
+    assert!(FluidSolver::new(base_cfg()).is_ok());
+    let mut c = base_cfg();
+    c.numerics.dt = -1.0;
+    assert!(matches!(FluidSolver::new(c), Err(FluidError::Config(_))));
+    let mut c = base_cfg();
+    c.boundaries.y_min = Bc::Periodic;
+    assert!(FluidSolver::new(c)
+        .err()
+        .map(|e| e.to_string())
+        .unwrap_or_default()
+        .contains("periodic"));
+    let mut c = base_cfg();
+    c.grid.cells[1] = 0;
+    assert!(FluidSolver::new(c).is_err());
+    let unknown = toml::from_str::<FluidConfig>(
+        "[grid]\ncells=[1,1,1]\nsize=[1,1,1]\nspacing=3\n[numerics]\ndt=1\n",
+    );
+    assert!(unknown.is_err());
+    let mut s = FluidSolver::new(base_cfg()).unwrap();
+    s.inputs_mut().phi_f[0] = 0.0;
+    assert!(matches!(s.step(), Err(FluidError::Input { .. })));
+    let mut c = base_cfg();
+    c.numerics.dt = 1.0; // inlet Courant number 0.01 * 1 / 0.001 = 10
+    let mut s = FluidSolver::new(c).unwrap();
+    assert!(matches!(s.step(), Err(FluidError::Courant { .. })));
+}
+
+#[test]
+fn pressure_non_convergence_stops_the_run_with_the_residual_history() {
+    let mut c = base_cfg();
+    c.numerics.p_tolerance = 1e-300;
+    c.numerics.p_max_iter = 2;
+    let mut s = FluidSolver::new(c).unwrap();
+    match s.step() {
+        Err(FluidError::Solve {
+            what: "pressure",
+            source,
+            ..
+        }) => {
+            assert_eq!(source.history.len(), 3);
+            assert!(source.final_residual > 0.0);
+        }
+        Err(e) => panic!("expected a pressure solve error, got {e}"),
+        Ok(_) => panic!("expected a pressure solve error"),
+    }
+}
+
+#[test]
+fn output_files_are_written_and_well_formed() {
+    let dir = std::env::temp_dir().join(format!("jamflow-fluid-out-{}", std::process::id()));
+    let mut s = FluidSolver::new(base_cfg()).unwrap();
+    let mut series = output::VtkSeries::new(&dir, "fluid");
+    s.step().unwrap();
+    series.write_frame(&s).unwrap();
+    s.step().unwrap();
+    let f = series.write_frame(&s).unwrap();
+    let vtr = std::fs::read_to_string(&f).unwrap();
+    assert!(
+        vtr.contains("RectilinearGrid")
+            && vtr.contains("Name=\"p\"")
+            && vtr.contains("cut_fraction")
+    );
+    // p has 36 values
+    let p_block = vtr
+        .split("Name=\"p\" NumberOfComponents=\"1\" format=\"ascii\">")
+        .nth(1)
+        .unwrap();
+    let vals: Vec<f64> = p_block
+        .split("</DataArray>")
+        .next()
+        .unwrap()
+        .split_whitespace()
+        .map(|t| t.parse().unwrap())
+        .collect();
+    assert_eq!(vals.len(), 36);
+    let pvd = std::fs::read_to_string(dir.join("fluid.pvd")).unwrap();
+    assert_eq!(pvd.matches("<DataSet").count(), 2);
+    output::write_plane_averages(&dir.join("planes.csv"), &s).unwrap();
+    let csv = std::fs::read_to_string(dir.join("planes.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 5);
+    let ux: f64 = csv
+        .lines()
+        .nth(2)
+        .unwrap()
+        .split(',')
+        .nth(2)
+        .unwrap()
+        .parse()
+        .unwrap();
+    assert!((ux - 0.01).abs() < 1e-6, "plane-mean u_x {ux}");
+    output::write_summary(&dir.join("summary.json"), s.last_stats()).unwrap();
+    assert!(std::fs::read_to_string(dir.join("summary.json"))
+        .unwrap()
+        .contains("mass_imbalance"));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
