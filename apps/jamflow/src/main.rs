@@ -7,11 +7,7 @@ use std::path::PathBuf;
 use clap::{Parser, Subcommand};
 
 #[derive(Parser)]
-#[command(
-    name = "jamflow",
-    version,
-    about = "Coupled CFD-DEM solver for particle jamming studies"
-)]
+#[command(name = "jamflow", version, about = "Coupled CFD-DEM solver for particle jamming studies")]
 struct Cli {
     #[command(subcommand)]
     cmd: Cmd,
@@ -60,36 +56,15 @@ fn main() -> anyhow::Result<()> {
                 println!("{}", serde_json::to_string_pretty(&checks)?);
             } else {
                 for c in &checks {
-                    println!(
-                        "{} {}: {} (expected {}, measured {}, tol {})",
-                        if c.pass { "PASS" } else { "FAIL" },
-                        c.id,
-                        c.quantity,
-                        c.expected,
-                        c.measured,
-                        c.tolerance
-                    );
+                    println!("{} {}: {} (expected {}, measured {}, tol {})", if c.pass { "PASS" } else { "FAIL" }, c.id, c.quantity, c.expected, c.measured, c.tolerance);
                 }
             }
             if !ok {
                 std::process::exit(1);
             }
         }
-        Cmd::Bench {
-            target,
-            json,
-            anchors,
-            grid,
-            vs_openfoam,
-            steps,
-        } => match target.as_str() {
-            "cfd" => cfd_cmd::bench(&cfd_cmd::CfdBenchOptions {
-                grid,
-                vs_openfoam,
-                json,
-                anchors,
-                steps,
-            })?,
+        Cmd::Bench { target, json, anchors, grid, vs_openfoam, steps } => match target.as_str() {
+            "cfd" => cfd_cmd::bench(&cfd_cmd::CfdBenchOptions { grid, vs_openfoam, json, anchors, steps })?,
             other => anyhow::bail!("unknown benchmark '{other}'"),
         },
     }
