@@ -220,7 +220,7 @@ fn parse_grid(s: &str) -> anyhow::Result<[usize; 3]> {
         .map(|t| t.trim().parse::<usize>())
         .collect::<Result<_, _>>()
         .map_err(|_| anyhow::anyhow!("--grid must look like 50x9x9, got '{s}'"))?;
-    if v.len() != 3 || v.iter().any(|&n| n == 0) {
+    if v.len() != 3 || v.contains(&0) {
         anyhow::bail!("--grid must look like 50x9x9, got '{s}'");
     }
     Ok([v[0], v[1], v[2]])

@@ -356,7 +356,7 @@ impl FluidConfig {
                             if t.is_empty() {
                                 return Err(bad("inlet: mean_velocity_table is empty"));
                             }
-                            if t.windows(2).any(|w| !(w[1][0] > w[0][0]))
+                            if t.windows(2).any(|w| w[1][0] <= w[0][0])
                                 || t.iter().any(|r| !(r[0].is_finite() && r[1].is_finite()))
                             {
                                 return Err(bad("inlet: mean_velocity_table times must increase strictly and values be finite"));

@@ -10,6 +10,9 @@
 //! * [`profile`] — exact laminar duct series and inlet profiles.
 //! * [`output`] — VTK (`.vtr` + `.pvd`), plane-average CSV, summary.json.
 
+// Index loops over several parallel arrays are the clearest form for the stencil kernels.
+#![allow(clippy::needless_range_loop)]
+
 pub mod cases;
 pub mod config;
 pub mod grid;

@@ -513,7 +513,7 @@ mod tests {
 /// the Galerkin products Pᵀ A P (again ≤ 7-point), smoothing is one forward Gauss–Seidel sweep
 /// before and one backward sweep after the coarse correction (so the V-cycle is symmetric and
 /// usable inside CG); the coarse correction is scaled by `over` (over-correction of unsmoothed
-/// aggregation). The coarsest level (≤ 64 rows) gets 40 symmetric Gauss–Seidel sweeps.
+/// aggregation). The coarsest level (≤ 64 rows) gets 10 symmetric Gauss–Seidel sweep pairs.
 pub struct Multigrid {
     levels: Vec<(Stencil, Vec<u32>)>,
     over: f64,
@@ -603,7 +603,7 @@ impl Multigrid {
         let (a, agg) = &self.levels[l];
         x.iter_mut().for_each(|v| *v = 0.0);
         if l + 1 == self.levels.len() {
-            for _ in 0..20 {
+            for _ in 0..10 {
                 gs_sweep(a, b, x, true);
                 gs_sweep(a, b, x, false);
             }

@@ -53,6 +53,8 @@ struct FaceSet {
     /// Compact row of each unknown face (NONE if fixed) and the face of each row.
     row: Vec<u32>,
     rows: Vec<u32>,
+    /// Per row and axis: 2/(hm(hm+hp)), 2/(hp(hm+hp)), 1/(hm+hp), 1/hm, 1/hp.
+    geo: Vec<[[f64; 5]; 3]>,
 }
 
 struct Inlet {
@@ -151,6 +153,7 @@ impl FluidSolver {
                 pb: vec![f64::NAN; nfa],
                 row: vec![NONE; nfa],
                 rows: Vec::new(),
+                geo: Vec::new(),
             };
             let cdims = CutGrid {
                 origin: grid.origin,
@@ -261,6 +264,23 @@ impl FluidSolver {
                     }
                 }
             }
+            fs.geo = fs
+                .rows
+                .iter()
+                .map(|&f| {
+                    let f = f as usize;
+                    std::array::from_fn(|d| {
+                        let (hm, hp) = (fs.dist[f][2 * d], fs.dist[f][2 * d + 1]);
+                        [
+                            2.0 / (hm * (hm + hp)),
+                            2.0 / (hp * (hm + hp)),
+                            1.0 / (hm + hp),
+                            1.0 / hm,
+                            1.0 / hp,
+                        ]
+                    })
+                })
+                .collect();
             faces.push(fs);
         }
         let faces: [FaceSet; 3] = faces
@@ -608,23 +628,23 @@ impl FluidSolver {
                         avg2(self.cell_adv(d, l), self.cell_adv(d, r))
                     };
                     let (sm, sp) = (2 * d, 2 * d + 1);
-                    let (hm, hp) = (fs.dist[f][sm], fs.dist[f][sp]);
-                    let cm = 2.0 * nu / (hm * (hm + hp));
-                    let cp = 2.0 * nu / (hp * (hm + hp));
+                    let gg = &fs.geo[row][d];
+                    let cm = nu * gg[0];
+                    let cp = nu * gg[1];
                     diag += cm + cp;
                     let (mut om, mut op) = (-cm, -cp);
                     match nm.convection {
                         Convection::Central => {
-                            om -= v / (hm + hp);
-                            op += v / (hm + hp);
+                            om -= v * gg[2];
+                            op += v * gg[2];
                         }
                         Convection::Upwind => {
                             if v > 0.0 {
-                                diag += v / hm;
-                                om -= v / hm;
+                                diag += v * gg[3];
+                                om -= v * gg[3];
                             } else {
-                                diag -= v / hp;
-                                op += v / hp;
+                                diag -= v * gg[4];
+                                op += v * gg[4];
                             }
                         }
                     }
