@@ -81,8 +81,6 @@ pub struct FluidSolver {
     /// Low/high face of every cell per axis.
     cfl: [Vec<u32>; 3],
     cfh: [Vec<u32>; 3],
-    /// Cell-centred velocity per axis (work array, refreshed each step).
-    ucell: [Vec<f64>; 3],
     /// Face velocities (normal component of U_f), per axis.
     u: [Vec<f64>; 3],
     p: Vec<f64>,
@@ -382,7 +380,6 @@ impl FluidSolver {
                 .collect(),
             cfl: std::array::from_fn(|a| (0..nc).map(|c| grid.cell_faces(a, c).0 as u32).collect()),
             cfh: std::array::from_fn(|a| (0..nc).map(|c| grid.cell_faces(a, c).1 as u32).collect()),
-            ucell: std::array::from_fn(|_| vec![0.0; nc]),
             prow,
             pcells,
             p: vec![0.0; nc],
@@ -551,10 +548,6 @@ impl FluidSolver {
         }
     }
 
-    fn cell_adv(&self, d: usize, c: u32) -> Option<f64> {
-        (c != NONE).then(|| self.ucell[d][c as usize])
-    }
-
     /// Advance one time step Δt. Returns the step statistics (also kept in [`FluidSolver::last_stats`]).
     pub fn step(&mut self) -> Result<StepStats, FluidError> {
         self.check_inputs()?;
@@ -588,14 +581,6 @@ impl FluidSolver {
             ..Default::default()
         };
 
-        for d in 0..3 {
-            let mut uc = std::mem::take(&mut self.ucell[d]);
-            for (c, v) in uc.iter_mut().enumerate() {
-                *v =
-                    0.5 * (self.u[d][self.cfl[d][c] as usize] + self.u[d][self.cfh[d][c] as usize]);
-            }
-            self.ucell[d] = uc;
-        }
         // ---- face φ_f and momentum assembly (compact rows = unknown faces) ----
         for a in 0..3 {
             let nfa = grid.nfaces(a);
@@ -622,29 +607,53 @@ impl FluidSolver {
                 let mut coefs = [0.0; 6];
                 let mut ns = 0;
                 for d in 0..3 {
-                    let v = if d == a {
-                        uo
-                    } else {
-                        avg2(self.cell_adv(d, l), self.cell_adv(d, r))
-                    };
+                    // Advecting velocities on the -d and +d faces of the momentum control volume
+                    // (old step, from face velocities so that they are discretely divergence-free):
+                    // flux form with the continuity correction, Σ F (u_nb − u_P) (OpenFOAM
+                    // div(phi,U) − Sp(div(phi),U)); central is then skew-symmetric.
                     let (sm, sp) = (2 * d, 2 * d + 1);
+                    let (um_adv, up_adv) = if d == a {
+                        let val = |slot: usize| {
+                            let nb = fs.nb[f][slot];
+                            if nb == WALL {
+                                0.0
+                            } else if nb == NEUMANN {
+                                uo
+                            } else {
+                                self.u[a][nb as usize]
+                            }
+                        };
+                        (0.5 * (uo + val(sm)), 0.5 * (uo + val(sp)))
+                    } else {
+                        let lo_f = |c: u32| {
+                            (c != NONE).then(|| self.u[d][self.cfl[d][c as usize] as usize])
+                        };
+                        let hi_f = |c: u32| {
+                            (c != NONE).then(|| self.u[d][self.cfh[d][c as usize] as usize])
+                        };
+                        (avg2(lo_f(l), lo_f(r)), avg2(hi_f(l), hi_f(r)))
+                    };
                     let gg = &fs.geo[row][d];
                     let cm = nu * gg[0];
                     let cp = nu * gg[1];
                     diag += cm + cp;
                     let (mut om, mut op) = (-cm, -cp);
+                    let ih = 1.0 / grid.h[d];
                     match nm.convection {
                         Convection::Central => {
-                            om -= v * gg[2];
-                            op += v * gg[2];
+                            op += 0.5 * up_adv * ih;
+                            diag -= 0.5 * up_adv * ih;
+                            om -= 0.5 * um_adv * ih;
+                            diag += 0.5 * um_adv * ih;
                         }
                         Convection::Upwind => {
-                            if v > 0.0 {
-                                diag += v * gg[3];
-                                om -= v * gg[3];
-                            } else {
-                                diag -= v * gg[4];
-                                op += v * gg[4];
+                            if up_adv < 0.0 {
+                                op += up_adv * ih;
+                                diag -= up_adv * ih;
+                            }
+                            if um_adv > 0.0 {
+                                om -= um_adv * ih;
+                                diag += um_adv * ih;
                             }
                         }
                     }
