@@ -186,10 +186,10 @@ pub fn validate(quick: bool) -> anyhow::Result<Vec<Check>> {
         for ub in [0.05, 0.1, 0.15, 0.2, 0.25, 0.3] {
             let id = format!("orifice-dp-{name}-ub{ub}");
             out.extend(guard(&id, || {
-                let r = orifice_dp(1, ub, shape, Convection::Upwind, 3.0)?;
+                let r = orifice_dp(1, ub, shape, Convection::LimitedLinear, 3.0)?;
                 let (e, vo, re) = v11_expected_dp(ub, shape);
                 Ok(vec![Check::numeric(&id, "dP from x = 45 mm to the outlet (Pa), paper grid", e, r.dp_mean, 0.4 * e).with_note(format!(
-                    "V_o = {vo:.3} m/s, Re_o = {re:.0}; time average over the 2nd half of 3 pipe transits ({} steps, dt = {:.2e} s), std {:.1} Pa; upwind convection",
+                    "V_o = {vo:.3} m/s, Re_o = {re:.0}; time average over the 2nd half of 3 pipe transits ({} steps, dt = {:.2e} s), std {:.1} Pa; limitedLinear (TVD) convection",
                     r.steps, r.dt, r.dp_std
                 ))])
             }));
@@ -197,8 +197,8 @@ pub fn validate(quick: bool) -> anyhow::Result<Vec<Check>> {
         if !quick {
             let id = format!("orifice-dp-{name}-refine");
             out.extend(guard(&id, || {
-                let r1 = orifice_dp(1, 0.1, shape, Convection::Upwind, 3.0)?;
-                let r2 = orifice_dp(2, 0.1, shape, Convection::Upwind, 3.0)?;
+                let r1 = orifice_dp(1, 0.1, shape, Convection::LimitedLinear, 3.0)?;
+                let r2 = orifice_dp(2, 0.1, shape, Convection::LimitedLinear, 3.0)?;
                 Ok(vec![report(
                     &id,
                     "dP(45 mm -> outlet) at 2x refinement, U_b = 0.1 (Pa)",

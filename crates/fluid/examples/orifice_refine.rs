@@ -10,9 +10,13 @@ fn main() {
     let a: Vec<String> = std::env::args().collect();
     let refine: usize = a.get(1).and_then(|s| s.parse().ok()).unwrap_or(1);
     let ub: f64 = a.get(2).and_then(|s| s.parse().ok()).unwrap_or(0.1);
-    let shape = if a.get(3).map(|s| s == "square").unwrap_or(false) { PipeShape::Square } else { PipeShape::Circle };
+    let shape = if a.get(3).map(|s| s == "square").unwrap_or(false) {
+        PipeShape::Square
+    } else {
+        PipeShape::Circle
+    };
     let transits: f64 = a.get(4).and_then(|s| s.parse().ok()).unwrap_or(3.0);
-    match orifice_dp(refine, ub, shape, Convection::Upwind, transits) {
+    match orifice_dp(refine, ub, shape, Convection::LimitedLinear, transits) {
         Ok(r) => {
             let (e, vo, re) = v11_expected_dp(ub, shape);
             println!(

@@ -336,7 +336,7 @@ pub fn v11_expected_dp(ub: f64, shape: PipeShape) -> (f64, f64, f64) {
 
 /// V13 results: (imposed mean / U_b − 1, u_max/u_mean at 40 mm, at 45 mm) for the exact profile,
 /// and u_max/u_mean at 45 mm with a uniform inlet; circular pipe, `refine` × the paper grid, U_b = 0.1,
-/// upwind convection (central produces spurious upstream wiggles at the under-resolved contraction).
+/// limitedLinear convection (central produces spurious upstream wiggles at the under-resolved contraction).
 pub fn inlet_development(
     refine: usize,
     profile: InletProfile,
@@ -346,7 +346,7 @@ pub fn inlet_development(
     let dx = 0.001 / refine as f64;
     let dt = (0.35 * dx / (2.0 * 11.46 * ub)).min(1e-4);
     let mut cfg = orifice_config(refine, ub, PipeShape::Circle, profile, dt);
-    cfg.numerics.convection = Convection::Upwind;
+    cfg.numerics.convection = Convection::LimitedLinear;
     let mut s = FluidSolver::new(cfg)?;
     let mean_err = s.inlet_imposed_mean(0).unwrap_or(f64::NAN) / ub - 1.0;
     extrude_inlet(&mut s, 0.050);

@@ -181,6 +181,9 @@ pub enum Convection {
     Central,
     /// First-order upwind (bounded; for under-resolved jets).
     Upwind,
+    /// TVD limitedLinear(1) (as SediFoam's `limitedLinearV 1`): implicit upwind plus an explicit,
+    /// limited deferred correction towards central differencing.
+    LimitedLinear,
 }
 
 /// Preconditioner of the pressure conjugate-gradient solver.

@@ -646,7 +646,7 @@ impl FluidSolver {
                             om -= 0.5 * um_adv * ih;
                             diag += 0.5 * um_adv * ih;
                         }
-                        Convection::Upwind => {
+                        Convection::Upwind | Convection::LimitedLinear => {
                             if up_adv < 0.0 {
                                 op += up_adv * ih;
                                 diag -= up_adv * ih;
@@ -654,6 +654,48 @@ impl FluidSolver {
                             if um_adv > 0.0 {
                                 om -= um_adv * ih;
                                 diag += um_adv * ih;
+                            }
+                            if nm.convection == Convection::LimitedLinear {
+                                // deferred correction: face value u_U + ψ(r)/2 (u_D − u_U), ψ = max(0, min(2r, 1)),
+                                // with the old-step velocities on the right-hand side
+                                let val = |face: usize, slot: usize| -> Option<f64> {
+                                    let nb = fs.nb[face][slot];
+                                    if nb == WALL {
+                                        Some(0.0)
+                                    } else if nb == NEUMANN {
+                                        Some(self.u[a][face])
+                                    } else if nb == NONE {
+                                        None
+                                    } else {
+                                        Some(self.u[a][nb as usize])
+                                    }
+                                };
+                                for side in 0..2 {
+                                    let slot = 2 * d + side;
+                                    let f_out = if side == 1 { up_adv } else { -um_adv };
+                                    let Some(vn) = val(f, slot) else { continue };
+                                    let (uu_, ud, uuu) = if f_out > 0.0 {
+                                        (uo, vn, val(f, 2 * d + 1 - side))
+                                    } else {
+                                        let nbf = fs.nb[f][slot];
+                                        let far = if nbf != WALL
+                                            && nbf != NEUMANN
+                                            && !fs.fixed[nbf as usize]
+                                        {
+                                            val(nbf as usize, slot)
+                                        } else {
+                                            None
+                                        };
+                                        (vn, uo, far)
+                                    };
+                                    let den = ud - uu_;
+                                    if let Some(uuu) = uuu {
+                                        if den.abs() > 1e-300 {
+                                            let psi = (2.0 * (uu_ - uuu) / den).clamp(0.0, 1.0);
+                                            b -= f_out * 0.5 * psi * den * ih;
+                                        }
+                                    }
+                                }
                             }
                         }
                     }

@@ -99,7 +99,7 @@ fn exact_inlet_profile_has_the_prescribed_mean_and_follows_the_time_table() {
 
 #[test]
 fn square_pipe_orifice_pressure_drop_on_the_paper_grid_is_in_the_v11_band() {
-    let r = orifice_dp(1, 0.3, PipeShape::Square, Convection::Upwind, 2.0).unwrap();
+    let r = orifice_dp(1, 0.3, PipeShape::Square, Convection::LimitedLinear, 2.0).unwrap();
     let (e, _, _) = v11_expected_dp(0.3, PipeShape::Square);
     assert!((r.dp_mean / e - 1.0).abs() < 0.4, "dP {} vs {e}", r.dp_mean);
     assert!(r.max_mass_imbalance < 1e-8);
