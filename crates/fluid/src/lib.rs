@@ -27,7 +27,7 @@ pub use config::{
 };
 pub use grid::Grid;
 pub use linsolve::{SolveError, SolveStats};
-pub use solver::{CouplingInputs, FluidSolver, StepStats};
+pub use solver::{CouplingInputs, FluidSolver, RunTotals, StepStats};
 
 /// Errors of the fluid solver.
 #[derive(Debug, thiserror::Error)]

@@ -24,6 +24,19 @@ pub struct CouplingInputs {
     pub force: [Vec<f64>; 3],
 }
 
+/// Running totals over all steps (for logs and `summary.json`).
+#[derive(Debug, Clone, Default, serde::Serialize)]
+pub struct RunTotals {
+    pub steps: usize,
+    pub time: f64,
+    pub p_iterations: usize,
+    pub u_iterations: usize,
+    pub max_courant: f64,
+    pub max_mass_imbalance: f64,
+    pub max_divergence: f64,
+    pub max_p_residual: f64,
+}
+
 /// What one step did.
 #[derive(Debug, Clone, Default, serde::Serialize)]
 pub struct StepStats {
@@ -93,6 +106,7 @@ pub struct FluidSolver {
     pmat: Stencil,
     prhs: Vec<f64>,
     last: StepStats,
+    totals: RunTotals,
 }
 
 fn avg2(a: Option<f64>, b: Option<f64>) -> f64 {
@@ -395,6 +409,7 @@ impl FluidSolver {
             time: 0.0,
             step: 0,
             last: StepStats::default(),
+            totals: RunTotals::default(),
         };
         solver.apply_inlets(0.0);
         Ok(solver)
@@ -442,6 +457,25 @@ impl FluidSolver {
     /// The coupling's handle: fill φ_f, U_s and the force density before [`FluidSolver::step`].
     pub fn inputs_mut(&mut self) -> &mut CouplingInputs {
         &mut self.inputs
+    }
+    /// Running totals over all steps so far.
+    pub fn totals(&self) -> &RunTotals {
+        &self.totals
+    }
+    /// A serialisable summary (grid, totals, last step) for `summary.json`.
+    pub fn summary(&self) -> serde_json::Value {
+        let g = &self.grid;
+        let (qi, qo) = self.boundary_fluxes();
+        serde_json::json!({
+            "grid": { "cells": g.n, "origin": g.origin, "cell_size": g.h, "periodic": g.periodic },
+            "fluid_volume": self.volume_fraction.iter().sum::<f64>() * g.cell_volume(),
+            "active_cells": self.pcells.len(),
+            "dt": self.cfg.numerics.dt,
+            "totals": self.totals,
+            "last_step": self.last,
+            "inflow": qi,
+            "outflow": qo,
+        })
     }
     /// Statistics of the last step.
     pub fn last_stats(&self) -> &StepStats {
@@ -937,6 +971,18 @@ impl FluidSolver {
         };
         let div = self.mixture_divergence();
         stats.max_divergence = div.iter().fold(0.0f64, |m, v| m.max(v.abs())) / qref.max(1e-300);
+        let t = &mut self.totals;
+        t.steps = step;
+        t.time = t_new;
+        t.p_iterations += stats.p_iterations.iter().sum::<usize>();
+        t.u_iterations += stats.u_iterations.iter().sum::<usize>();
+        t.max_courant = t.max_courant.max(stats.courant);
+        t.max_mass_imbalance = t.max_mass_imbalance.max(stats.mass_imbalance);
+        t.max_divergence = t.max_divergence.max(stats.max_divergence);
+        t.max_p_residual = stats
+            .p_residuals
+            .iter()
+            .fold(t.max_p_residual, |m, &r| m.max(r));
         self.last = stats.clone();
         Ok(stats)
     }
