@@ -438,7 +438,14 @@ pub fn darcy(phi_f: f64, k_drag: f64, u_in: f64) -> Result<(f64, f64), FluidErro
     }
     let p = s.pressure();
     let (c1, c2) = (g.cell(5, 1, 1), g.cell(15, 1, 1));
-    Ok(((p[c2] - p[c1]) / (10.0 * g.h[0]), -k_drag * u_in / phi_f))
+    let gp = s.pressure_gradient(g.cell(10, 1, 1))[0];
+    let fd = (p[c2] - p[c1]) / (10.0 * g.h[0]);
+    if (gp / fd - 1.0).abs() > 1e-7 {
+        return Err(FluidError::Config(format!(
+            "cell pressure gradient {gp} disagrees with the difference quotient {fd}"
+        )));
+    }
+    Ok((fd, -k_drag * u_in / phi_f))
 }
 
 /// Manufactured VANS solution on the unit square (n × n × 1 cells), periodic in x, no-slip walls at

@@ -508,6 +508,21 @@ impl FluidSolver {
         })
     }
 
+    /// Cell-centred pressure gradient ∇p (Pa/m) for the particle force −V_p ∇p: per axis the mean of
+    /// the gradients on the cell's free (or outlet) faces; closed faces (walls, solid) do not count.
+    pub fn pressure_gradient(&self, c: usize) -> [f64; 3] {
+        std::array::from_fn(|a| {
+            let (l, h) = (self.cfl[a][c] as usize, self.cfh[a][c] as usize);
+            let fs = &self.faces[a];
+            match (fs.fixed[l], fs.fixed[h]) {
+                (false, false) => 0.5 * (self.grad_p(a, l) + self.grad_p(a, h)),
+                (false, true) => self.grad_p(a, l),
+                (true, false) => self.grad_p(a, h),
+                (true, true) => 0.0,
+            }
+        })
+    }
+
     /// Set the fluid velocity at every free face from a function of position (initial condition).
     pub fn set_velocity<F: Fn([f64; 3]) -> [f64; 3]>(&mut self, f: F) {
         for a in 0..3 {
