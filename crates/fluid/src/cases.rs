@@ -240,6 +240,9 @@ pub fn umax_ratio_at(s: &FluidSolver, x: f64, duct_area: f64) -> f64 {
 /// Plane-averaged pressure at x (linear interpolation of the layer averages).
 pub fn plane_pressure_at(s: &FluidSolver, x: f64) -> f64 {
     let pa = s.plane_averages();
+    if pa.len() < 2 {
+        return pa.first().map(|r| r[1]).unwrap_or(f64::NAN);
+    }
     let g = s.grid();
     let xi = (x - g.origin[0]) / g.h[0] - 0.5;
     let i0 = (xi.floor().max(0.0) as usize).min(pa.len() - 2);
