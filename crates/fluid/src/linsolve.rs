@@ -516,26 +516,41 @@ mod tests {
 /// aggregation). The coarsest level (≤ 64 rows) gets 10 symmetric Gauss–Seidel sweep pairs.
 pub struct Multigrid {
     levels: Vec<(Stencil, Vec<u32>)>,
+    inv: Vec<Vec<f64>>,
     over: f64,
 }
 
-fn gs_sweep(a: &Stencil, b: &[f64], x: &mut [f64], forward: bool) {
+/// One Gauss–Seidel sweep. `inv` = 1/diag. The six products are summed in two independent chains
+/// that end with slot 0 (forward) or slot 1 (backward) — the low/high x neighbour just updated — so
+/// that the loop-carried dependency is one FMA, one subtraction and one multiplication long.
+fn gs_sweep(a: &Stencil, inv: &[f64], b: &[f64], x: &mut [f64], forward: bool) {
     let n = a.len();
-    let mut body = |i: usize| {
-        let nb = &a.nb[i];
-        let c = &a.coef[i];
-        let mut s = b[i];
-        // self-slots (after finalize) have zero coefficients; x[i] is overwritten below
-        for q in 0..6 {
-            s -= c[q] * x[nb[q] as usize];
-        }
-        x[i] = s / a.diag[i];
-    };
     if forward {
-        (0..n).for_each(&mut body);
+        for i in 0..n {
+            let nb = &a.nb[i];
+            let c = &a.coef[i];
+            let o = c[5] * x[nb[5] as usize] + c[3] * x[nb[3] as usize] + c[1] * x[nb[1] as usize];
+            let e = c[4] * x[nb[4] as usize] + c[2] * x[nb[2] as usize];
+            let r = b[i] - o - e;
+            x[i] = (r - c[0] * x[nb[0] as usize]) * inv[i];
+        }
     } else {
-        (0..n).rev().for_each(&mut body);
+        for i in (0..n).rev() {
+            let nb = &a.nb[i];
+            let c = &a.coef[i];
+            let e = c[4] * x[nb[4] as usize] + c[2] * x[nb[2] as usize] + c[0] * x[nb[0] as usize];
+            let o = c[5] * x[nb[5] as usize] + c[3] * x[nb[3] as usize];
+            let r = b[i] - e - o;
+            x[i] = (r - c[1] * x[nb[1] as usize]) * inv[i];
+        }
     }
+}
+
+fn inverse_diag(a: &Stencil) -> Vec<f64> {
+    a.diag
+        .iter()
+        .map(|&d| if d != 0.0 { 1.0 / d } else { 0.0 })
+        .collect()
 }
 
 impl Multigrid {
@@ -592,7 +607,12 @@ impl Multigrid {
             d = dc;
         }
         levels.push((cur, Vec::new()));
-        Multigrid { levels, over: 1.6 }
+        let inv = levels.iter().map(|(a, _)| inverse_diag(a)).collect();
+        Multigrid {
+            levels,
+            inv,
+            over: 1.6,
+        }
     }
 
     pub fn n_levels(&self) -> usize {
@@ -601,15 +621,16 @@ impl Multigrid {
 
     fn vcycle(&self, l: usize, b: &[f64], x: &mut [f64]) {
         let (a, agg) = &self.levels[l];
+        let inv = &self.inv[l];
         x.iter_mut().for_each(|v| *v = 0.0);
         if l + 1 == self.levels.len() {
             for _ in 0..10 {
-                gs_sweep(a, b, x, true);
-                gs_sweep(a, b, x, false);
+                gs_sweep(a, inv, b, x, true);
+                gs_sweep(a, inv, b, x, false);
             }
             return;
         }
-        gs_sweep(a, b, x, true);
+        gs_sweep(a, inv, b, x, true);
         let mut r = vec![0.0; a.len()];
         a.apply(x, &mut r);
         let nc = self.levels[l + 1].0.len();
@@ -622,7 +643,7 @@ impl Multigrid {
         for i in 0..a.len() {
             x[i] += self.over * xc[agg[i] as usize];
         }
-        gs_sweep(a, b, x, false);
+        gs_sweep(a, inv, b, x, false);
     }
 
     /// z = M⁻¹ r (one V-cycle).
@@ -847,9 +868,10 @@ pub fn sgs_or_bicgstab(
             history,
         });
     }
+    let inv = inverse_diag(a);
     for it in 1..=max_sweeps {
-        gs_sweep(a, b, x, true);
-        gs_sweep(a, b, x, false);
+        gs_sweep(a, &inv, b, x, true);
+        gs_sweep(a, &inv, b, x, false);
         a.apply(x, &mut r);
         let res = (0..n).map(|i| (b[i] - r[i]).abs()).sum::<f64>() / nf;
         history.push(res);
