@@ -391,7 +391,9 @@ pub fn mass_conservation(steps: usize, mass_tolerance: f64) -> Result<(f64, f64)
         }
         let st = s.step()?;
         mi = mi.max(st.mass_imbalance);
-        md = md.max(st.max_divergence);
+        // independent of the solver's own residual: recompute ∇·(φ_s U_s + φ_f U_f) from the fluxes
+        let div = s.mixture_divergence();
+        md = md.max(div.iter().fold(0.0f64, |m, v| m.max(v.abs())) / st.inflow);
     }
     Ok((mi, md))
 }

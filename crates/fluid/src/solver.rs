@@ -68,6 +68,8 @@ struct FaceSet {
     rows: Vec<u32>,
     /// Per row and axis: 2/(hm(hm+hp)), 2/(hp(hm+hp)), 1/(hm+hp), 1/hm, 1/hp.
     geo: Vec<[[f64; 5]; 3]>,
+    /// Faces on the domain boundary (one adjacent cell).
+    bnd: Vec<u32>,
 }
 
 struct Inlet {
@@ -166,6 +168,7 @@ impl FluidSolver {
                 row: vec![NONE; nfa],
                 rows: Vec::new(),
                 geo: Vec::new(),
+                bnd: Vec::new(),
             };
             let cdims = CutGrid {
                 origin: grid.origin,
@@ -200,6 +203,10 @@ impl FluidSolver {
                     }
                 }
             }
+            fs.bnd = (0..nfa)
+                .filter(|&f| fs.lo[f] == NONE || fs.hi[f] == NONE)
+                .map(|f| f as u32)
+                .collect();
             for f in 0..nfa {
                 if !fs.fixed[f] {
                     fs.row[f] = fs.rows.len() as u32;
@@ -984,8 +991,14 @@ impl FluidSolver {
         } else {
             self.reference_flux()
         };
-        let div = self.mixture_divergence();
-        stats.max_divergence = div.iter().fold(0.0f64, |m, v| m.max(v.abs())) / qref.max(1e-300);
+        // The continuity residual of the final corrector is minus the cell mixture divergence.
+        let mut mp = vec![0.0; np];
+        self.pmat.apply(&pc, &mut mp);
+        let maxr = mp
+            .iter()
+            .zip(&self.prhs)
+            .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+        stats.max_divergence = maxr / qref.max(1e-300);
         let t = &mut self.totals;
         t.steps = step;
         t.time = t_new;
@@ -1025,8 +1038,9 @@ impl FluidSolver {
     pub fn boundary_fluxes(&self) -> (f64, f64) {
         let (mut qi, mut qo) = (0.0, 0.0);
         for a in 0..3 {
-            for f in 0..self.grid.nfaces(a) {
-                let fs = &self.faces[a];
+            let fs = &self.faces[a];
+            for &f in &fs.bnd {
+                let f = f as usize;
                 let q = self.face_flux(a, f);
                 let inward = if fs.lo[f] == NONE {
                     q
