@@ -214,6 +214,14 @@ pub fn validate(quick: bool) -> anyhow::Result<Vec<Check>> {
     Ok(out)
 }
 
+/// CPU time of this process in seconds from /proc/self/schedstat (Linux), if available. icoFoam's
+/// `ExecutionTime` is CPU time too, so the ratio compares like with like on a shared machine.
+fn cpu_seconds() -> Option<f64> {
+    let s = std::fs::read_to_string("/proc/self/schedstat").ok()?;
+    let ns: f64 = s.split_whitespace().next()?.parse().ok()?;
+    Some(ns * 1e-9)
+}
+
 fn parse_grid(s: &str) -> anyhow::Result<[usize; 3]> {
     let v: Vec<usize> = s
         .split('x')
@@ -323,12 +331,18 @@ pub fn bench(opts: &CfdBenchOptions) -> anyhow::Result<()> {
         let cells = n[0] * n[1] * n[2];
         let (mut pit, mut uit) = (0usize, 0usize);
         let t0 = Instant::now();
+        let c0 = cpu_seconds();
         for _ in 0..steps {
             let st = s.step()?;
             pit += st.p_iterations.iter().sum::<usize>();
             uit += st.u_iterations.iter().sum::<usize>();
         }
-        let secs = t0.elapsed().as_secs_f64();
+        let wall = t0.elapsed().as_secs_f64();
+        let cpu = match (c0, cpu_seconds()) {
+            (Some(a), Some(b)) if b > a => Some(b - a),
+            _ => None,
+        };
+        let secs = cpu.unwrap_or(wall);
         let sps = secs / steps as f64;
         let mut row = json!({
             "grid": format!("{}x{}x{}", n[0], n[1], n[2]),
@@ -337,6 +351,8 @@ pub fn bench(opts: &CfdBenchOptions) -> anyhow::Result<()> {
             "seconds_per_step": sps,
             "cell_steps_per_second": cells as f64 * steps as f64 / secs,
             "threads": 1,
+            "time_basis": if cpu.is_some() { "process CPU time (as icoFoam ExecutionTime)" } else { "wall clock" },
+            "wall_seconds_per_step": wall / steps as f64,
             "p_iterations_per_step": pit as f64 / steps as f64,
             "u_iterations_per_step": uit as f64 / steps as f64,
             "p_preconditioner": "multigrid",
