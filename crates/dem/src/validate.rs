@@ -819,8 +819,7 @@ pub fn bench_system(
     let n = p.len();
     let mut params = lammps_params(&data, 2e-6);
     // the anchor systems use collision_steps = 18, for which LAMMPS's 2 µs step obeys SPEC §1
-    let masses: Vec<f64> = p.mass.iter().copied().collect();
-    let m1 = masses.iter().cloned().fold(f64::INFINITY, f64::min);
+    let m1 = p.mass.iter().cloned().fold(f64::INFINITY, f64::min);
     let inp = timestep::StepRuleInput {
         m1,
         m2: Some(m1),
