@@ -86,7 +86,7 @@ pub fn validate(quick: bool) -> anyhow::Result<Vec<Check>> {
         ])
     }));
     // Circular pipe through embedded boundaries.
-    out.extend(guard("pipe-eb-run", || {
+    out.extend(guard("pipe-eb", || {
         let qe = cases::hagen_poiseuille_q();
         let mut errs = Vec::new();
         for n in [8, 16, 32] {
@@ -95,7 +95,7 @@ pub fn validate(quick: bool) -> anyhow::Result<Vec<Check>> {
         let o = cases::observed_order(&errs);
         Ok(vec![
             Check::numeric(
-                "pipe-eb-flowrate",
+                "pipe-eb",
                 "Q / Q_Hagen-Poiseuille at 16 cells across D",
                 1.0,
                 1.0 + errs[1],
@@ -106,7 +106,7 @@ pub fn validate(quick: bool) -> anyhow::Result<Vec<Check>> {
                 errs[0], errs[1], errs[2]
             )),
             at_least(
-                "pipe-eb-order",
+                "pipe-eb",
                 "observed order of the flow-rate error over 8, 16, 32 cells (least squares)",
                 o,
                 1.5,
@@ -145,7 +145,7 @@ pub fn validate(quick: bool) -> anyhow::Result<Vec<Check>> {
         ])
     }));
     // MMS
-    out.extend(guard("mms-vans-run", || {
+    out.extend(guard("mms-vans", || {
         let ns: &[usize] = if quick { &[16, 32] } else { &[16, 32, 64] };
         let mut e = Vec::new();
         for &n in ns {
@@ -153,7 +153,7 @@ pub fn validate(quick: bool) -> anyhow::Result<Vec<Check>> {
         }
         let o = cases::observed_order(&e);
         Ok(vec![at_least(
-            "mms-vans-order",
+            "mms-vans",
             "observed order of the RMS velocity error (manufactured VANS, non-uniform phi_f)",
             o,
             1.8,
@@ -167,10 +167,10 @@ pub fn validate(quick: bool) -> anyhow::Result<Vec<Check>> {
         ))])
     }));
     // Darcy
-    out.extend(guard("darcy-run", || {
+    out.extend(guard("darcy", || {
         let (m, x) = cases::darcy(0.5, 1e4, 0.01)?;
         Ok(vec![Check::numeric(
-            "darcy-gradient",
+            "darcy",
             "dp/dx (Pa/m), phi_f = 0.5, S = -K U_f, K = 1e4 kg/m^3/s, U = 0.01 m/s",
             x,
             m,
@@ -184,24 +184,24 @@ pub fn validate(quick: bool) -> anyhow::Result<Vec<Check>> {
             PipeShape::Square => "square",
         };
         for ub in [0.05, 0.1, 0.15, 0.2, 0.25, 0.3] {
-            let id = format!("orifice-dp-{name}-ub{ub}");
-            out.extend(guard(&id, || {
+            let id = "orifice-dp";
+            out.extend(guard(id, || {
                 let r = orifice_dp(1, ub, shape, Convection::LimitedLinear, 3.0)?;
                 let (e, vo, re) = v11_expected_dp(ub, shape);
-                Ok(vec![Check::numeric(&id, "dP from x = 45 mm to the outlet (Pa), paper grid", e, r.dp_mean, 0.4 * e).with_note(format!(
+                Ok(vec![Check::numeric(id, &format!("dP from x = 45 mm to the outlet (Pa), paper grid, {name} pipe, U_b = {ub} m/s"), e, r.dp_mean, 0.4 * e).with_note(format!(
                     "V_o = {vo:.3} m/s, Re_o = {re:.0}; time average over the 2nd half of 3 pipe transits ({} steps, dt = {:.2e} s), std {:.1} Pa; limitedLinear (TVD) convection",
                     r.steps, r.dt, r.dp_std
                 ))])
             }));
         }
         if !quick {
-            let id = format!("orifice-dp-{name}-refine");
-            out.extend(guard(&id, || {
+            let id = "orifice-dp";
+            out.extend(guard(id, || {
                 let r1 = orifice_dp(1, 0.1, shape, Convection::LimitedLinear, 3.0)?;
                 let r2 = orifice_dp(2, 0.1, shape, Convection::LimitedLinear, 3.0)?;
                 Ok(vec![report(
-                    &id,
-                    "dP(45 mm -> outlet) at 2x refinement, U_b = 0.1 (Pa)",
+                    id,
+                    &format!("dP(45 mm -> outlet) at 2x refinement, {name} pipe, U_b = 0.1 (Pa)"),
                     r2.dp_mean,
                 )
                 .with_note(format!(
