@@ -122,7 +122,7 @@ pub struct DemWorld<M: ContactModel> {
     pub params: DemParams,
     pub model: M,
     pub state: DemState,
-    pool: Option<rayon::ThreadPool>,
+    pool: Option<std::sync::Arc<rayon::ThreadPool>>,
     /// Per-block scratch lists of touching entries (kept between steps to avoid allocation).
     scratch: Vec<Vec<u32>>,
     /// Per particle (Δt/2)/m and (Δt/2)/(0.4 R² m), the LAMMPS `dtfm` and `dtirotate`, computed
@@ -150,12 +150,12 @@ impl<M: ContactModel> DemWorld<M> {
         let pool = if threads == 1 {
             None
         } else {
-            Some(
+            Some(std::sync::Arc::new(
                 rayon::ThreadPoolBuilder::new()
                     .num_threads(threads)
                     .build()
                     .expect("thread pool"),
-            )
+            ))
         };
         DemWorld {
             params,
@@ -191,6 +191,15 @@ impl<M: ContactModel> DemWorld<M> {
 
     /// Advance one time step.
     pub fn step(&mut self) -> Result<bool, DemError> {
+        match self.pool.clone() {
+            // run the whole step on a pool thread: the parallel loops inside then start without
+            // waking the pool from outside (which costs more than a small system's step)
+            Some(pool) => pool.install(|| self.step_inner()),
+            None => self.step_inner(),
+        }
+    }
+
+    fn step_inner(&mut self) -> Result<bool, DemError> {
         if !self.state.setup_done {
             self.setup()?;
         }
@@ -208,10 +217,16 @@ impl<M: ContactModel> DemWorld<M> {
 
     /// Advance `n` steps.
     pub fn run(&mut self, n: u64) -> Result<(), DemError> {
-        for _ in 0..n {
-            self.step()?;
+        let go = |w: &mut Self| -> Result<(), DemError> {
+            for _ in 0..n {
+                w.step_inner()?;
+            }
+            Ok(())
+        };
+        match self.pool.clone() {
+            Some(pool) => pool.install(|| go(self)),
+            None => go(self),
         }
-        Ok(())
     }
 
     /// First half kick and drift (moving particles); returns whether any particle has moved more
