@@ -210,71 +210,8 @@ pub fn pcg(
     x: &mut [f64],
     tol: Tolerance,
 ) -> Result<SolveStats, SolveError> {
-    let n = a.len();
-    let rs = a.row_sums();
-    let mut r = vec![0.0; n];
-    a.apply(x, &mut r);
-    let nf = norm_factor(a, x, b, &r, &rs);
-    for i in 0..n {
-        r[i] = b[i] - r[i];
-    }
-    let mut res = sum_abs(&r) / nf;
-    let mut history = vec![res];
-    let r0 = res;
-    let done = |res: f64, r: &[f64]| {
-        (res <= tol.tol || res <= tol.rel_tol * r0)
-            && tol.abs_sum_tol.map(|t| sum_abs(r) <= t).unwrap_or(true)
-    };
-    if done(res, &r) {
-        return Ok(SolveStats {
-            iterations: 0,
-            initial_residual: r0,
-            final_residual: res,
-            history,
-        });
-    }
     let pre = Dic::new(a);
-    let mut z = vec![0.0; n];
-    let mut p = vec![0.0; n];
-    let mut q = vec![0.0; n];
-    let mut rho_old = 1.0;
-    for it in 1..=tol.max_iter {
-        pre.apply(a, &r, &mut z);
-        let rho = dotp(&r, &z);
-        if it == 1 {
-            p.copy_from_slice(&z);
-        } else {
-            let beta = rho / rho_old;
-            for i in 0..n {
-                p[i] = z[i] + beta * p[i];
-            }
-        }
-        a.apply(&p, &mut q);
-        let pq = dotp(&p, &q);
-        if pq == 0.0 || !pq.is_finite() {
-            return Err(fail("PCG", it, tol.tol, history));
-        }
-        let alpha = rho / pq;
-        for i in 0..n {
-            x[i] += alpha * p[i];
-            r[i] -= alpha * q[i];
-        }
-        rho_old = rho;
-        res = sum_abs(&r) / nf;
-        history.push(res);
-        if !res.is_finite() {
-            return Err(fail("PCG", it, tol.tol, history));
-        }
-        if done(res, &r) {
-            return Ok(SolveStats {
-                iterations: it,
-                initial_residual: r0,
-                final_residual: res,
-                history,
-            });
-        }
-    }
-    Err(fail("PCG", tol.max_iter, tol.tol, history))
+    pcg_generic(a, b, x, tol, |r, z| pre.apply(a, r, z))
 }
 
 /// Jacobi-preconditioned BiCGStab for a general (non-symmetric) stencil.
