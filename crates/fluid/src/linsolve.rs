@@ -211,7 +211,7 @@ pub fn pcg(
     tol: Tolerance,
 ) -> Result<SolveStats, SolveError> {
     let pre = Dic::new(a);
-    pcg_generic(a, b, x, tol, |r, z| pre.apply(a, r, z))
+    pcg_generic("PCG-DIC", a, b, x, tol, |r, z| pre.apply(a, r, z))
 }
 
 /// Jacobi-preconditioned BiCGStab for a general (non-symmetric) stencil.
@@ -605,11 +605,12 @@ pub fn pcg_with(
 ) -> Result<SolveStats, SolveError> {
     match pre {
         Precond::Dic => pcg(a, b, x, tol),
-        Precond::Multigrid(mg) => pcg_generic(a, b, x, tol, |r, z| mg.apply(r, z)),
+        Precond::Multigrid(mg) => pcg_generic("PCG-MG", a, b, x, tol, |r, z| mg.apply(r, z)),
     }
 }
 
 fn pcg_generic<F: Fn(&[f64], &mut [f64])>(
+    name: &'static str,
     a: &Stencil,
     b: &[f64],
     x: &mut [f64],
@@ -657,7 +658,7 @@ fn pcg_generic<F: Fn(&[f64], &mut [f64])>(
         a.apply(&p, &mut q);
         let pq = dotp(&p, &q);
         if pq == 0.0 || !pq.is_finite() {
-            return Err(fail("PCG-MG", it, tol.tol, history));
+            return Err(fail(name, it, tol.tol, history));
         }
         let alpha = rho / pq;
         for i in 0..n {
@@ -668,7 +669,7 @@ fn pcg_generic<F: Fn(&[f64], &mut [f64])>(
         res = sum_abs(&r) / nf;
         history.push(res);
         if !res.is_finite() {
-            return Err(fail("PCG-MG", it, tol.tol, history));
+            return Err(fail(name, it, tol.tol, history));
         }
         if done(res, &r) {
             return Ok(SolveStats {
@@ -679,7 +680,7 @@ fn pcg_generic<F: Fn(&[f64], &mut [f64])>(
             });
         }
     }
-    Err(fail("PCG-MG", tol.max_iter, tol.tol, history))
+    Err(fail(name, tol.max_iter, tol.tol, history))
 }
 
 #[cfg(test)]
