@@ -11,7 +11,7 @@ use crate::contact::{hooke_analytic, ContactModel, Damping, HertzMindlin, HookeH
 use crate::neighbor::BoxDims;
 use crate::particles::{Particles, State};
 use crate::walls::PlaneWall;
-use crate::world::{DemParams, DemWorld, Potential};
+use crate::world::{DemParams, DemWorld};
 use crate::{checkpoint, timestep};
 
 pub const RHO: f64 = 2650.0;
@@ -272,7 +272,6 @@ pub fn v4() -> Vec<Check> {
     let model = HookeHistory::paper_table1();
     let d = 1e-3;
     let r = 0.5 * d;
-    let m = Particles::sphere_mass(r, RHO);
     let fnorm = 0.05; // N
     let mut p = Particles::default();
     p.push(
@@ -305,7 +304,6 @@ pub fn v4() -> Vec<Check> {
             worst = worst.max((ft / (0.4 * fnn) - 1.0).abs());
         }
     }
-    let _ = m;
     vec![Check::at_most(
         "V4-friction-cap",
         "max | |F_t| / (0.4 |F_n|) - 1 | while sliding",
@@ -678,9 +676,6 @@ pub fn restart_bitwise(n: usize, steps: u64) -> Check {
         a == b,
     )
 }
-
-/// Unused-variable guard for generic helpers.
-pub fn _assert_potential<M: Potential>() {}
 
 /// The time-step rule itself, as a check (t_0 of two 1 mm spheres).
 pub fn timestep_rule() -> Check {

@@ -210,17 +210,7 @@ pub fn build(case: &Case, file: &str, case_dir: &Path) -> Result<Built, CaseErro
                             format!("atom {} has a non-positive diameter or density", a.id),
                         ));
                     }
-                    p.id.push(next_id);
-                    p.x.push(a.x);
-                    p.v.push(v);
-                    p.omega.push(w);
-                    p.f.push([0.0; 3]);
-                    p.torque.push([0.0; 3]);
-                    p.radius.push(0.5 * a.diameter);
-                    p.mass.push(Particles::sphere_mass(0.5 * a.diameter, rho));
-                    p.state.push(st);
-                    p.f_ext.push([0.0; 3]);
-                    p.image.push([0; 3]);
+                    p.push(next_id, a.x, v, w, 0.5 * a.diameter, rho, st);
                     next_id += 1;
                 }
             }
