@@ -264,3 +264,46 @@ fn sweep_emit_slurm_is_a_job_array_with_shards_and_a_merge() {
     }
     let _ = std::fs::remove_dir_all(&d);
 }
+
+#[test]
+fn sweep_refine_round_runs_after_the_studys_own_trials_and_resume_adds_nothing() {
+    let text = format!("{MICRO_STUDY}\n[refine]\nrounds = 1\npoints = 1\nadd_seeds = 1\n");
+    let (d, study) = scratch("refine", &text);
+    let out = d.join("out");
+    let (s, o) = (study.to_str().unwrap(), out.to_str().unwrap());
+    ok(&sweep(&[s, "--out", o, "--jobs", "2", "--quiet"]));
+    // 4 own trials, then 1 more seed at the point with the widest Wilson interval
+    assert_eq!(records(&out), 5);
+    let (_, rows) = read_results(&table(&out)).unwrap();
+    assert_eq!(rows.len(), 5);
+    let added: Vec<&String> = rows.keys().filter(|k| k.ends_with("seed=3")).collect();
+    assert_eq!(added.len(), 1, "{:?}", rows.keys().collect::<Vec<_>>());
+    let first = table(&out);
+    ok(&sweep(&[s, "--out", o, "--jobs", "2", "--quiet"]));
+    assert_eq!(records(&out), 5);
+    compare_results(&first, &table(&out)).unwrap();
+    // shards run only the study's own trials; the refinement runs in the merged folder
+    let (a, b, m) = (d.join("a"), d.join("b"), d.join("m"));
+    for (k, dir) in [("1/2", &a), ("2/2", &b)] {
+        ok(&sweep(&[
+            s,
+            "--out",
+            dir.to_str().unwrap(),
+            "--shard",
+            k,
+            "--quiet",
+        ]));
+    }
+    assert_eq!(records(&a) + records(&b), 4);
+    ok(&sweep(&[
+        "merge",
+        a.to_str().unwrap(),
+        b.to_str().unwrap(),
+        "--out",
+        m.to_str().unwrap(),
+    ]));
+    ok(&sweep(&[s, "--out", m.to_str().unwrap(), "--quiet"]));
+    assert_eq!(records(&m), 5);
+    compare_results(&first, &table(&m)).unwrap();
+    let _ = std::fs::remove_dir_all(&d);
+}

@@ -9,10 +9,12 @@
 //! | [`study`] | study file → axes, seeds, the ordered trial list with keys and case texts |
 //! | [`table`] | the on-disk layout: manifest, per-trial records, `results.csv`, merge, compare |
 //! | [`engine`] | running the trials of a study (or a shard of it) into a folder, resuming |
+//! | [`refine`] | adaptive refinement: rounds of trials added where P_jam is least certain |
 //! | [`slurm`] | the Slurm job-array script of `--emit-slurm` |
 //! | [`validate`] | `jamflow validate sweep`: resume under SIGKILL, shards 1–3 |
 
 pub mod engine;
+pub mod refine;
 pub mod slurm;
 pub mod study;
 pub mod table;

@@ -105,8 +105,12 @@ impl Drop for Lock {
 }
 
 /// Prepare a sweep folder for `study`: check what it holds, write the manifest and the copies,
-/// regenerate `results.csv`; returns the manifest and the records already there.
-pub fn open_dir(study: &Study, out: &Path) -> Result<(Manifest, BTreeMap<String, TrialRecord>)> {
+/// regenerate `results.csv`; returns the study with the refinement rounds its records decide
+/// (see [`super::refine`]), its manifest and the records already there.
+pub fn open_dir(
+    study: &Study,
+    out: &Path,
+) -> Result<(Study, Manifest, BTreeMap<String, TrialRecord>)> {
     std::fs::create_dir_all(out.join("trials"))
         .with_context(|| format!("cannot create {}", out.display()))?;
     if let Some(old) = Manifest::read(out)? {
@@ -135,17 +139,18 @@ pub fn open_dir(study: &Study, out: &Path) -> Result<(Manifest, BTreeMap<String,
             }
         }
     }
-    let m = Manifest::of(study);
     let (records, bad) = read_records(out)?;
     for b in &bad {
         eprintln!("warning: ignoring unreadable trial record {b} (the trial runs again)");
     }
+    let study = super::refine::expand(study, &records)?;
+    let m = Manifest::of(&study);
     check_records(out, &m, &records)?;
     m.write(out)?;
     atomic_write(&out.join("study.toml"), study.text.as_bytes())?;
     atomic_write(&out.join("base_case.toml"), study.base_text.as_bytes())?;
     write_results(out, &m, &records)?;
-    Ok((m, records))
+    Ok((study, m, records))
 }
 
 /// Remove what `keep` does not keep from a finished trial's folder.
@@ -257,13 +262,47 @@ fn default_jobs() -> usize {
     std::thread::available_parallelism().map_or(1, |n| n.get())
 }
 
-/// Run the study's (shard's) trials that `opts.out` does not hold yet.
+/// Run the study's (shard's) trials that `opts.out` does not hold yet; then, for a study with
+/// `[refine]` and no shard, the refinement rounds (each decided once the trials before it are
+/// finished; see [`super::refine`]).
 pub fn run_sweep(study: &Study, opts: &SweepOptions) -> Result<SweepReport> {
     let wall0 = Instant::now();
     std::fs::create_dir_all(&opts.out)
         .with_context(|| format!("cannot create {}", opts.out.display()))?;
     let _lock = Lock::take(&opts.out)?;
-    let (m, mut records) = open_dir(study, &opts.out)?;
+    let mut report: Option<SweepReport> = None;
+    loop {
+        let (expanded, m, records) = open_dir(study, &opts.out)?;
+        let b = run_batch(&expanded, &m, records, opts)?;
+        let first = report.is_none();
+        let nothing_new = b.ran == 0;
+        let stop = !b.errors.is_empty() || opts.shard.is_some() || study.refine.is_none();
+        let r = report.get_or_insert_with(|| b.clone());
+        if !first {
+            r.ran += b.ran;
+            r.errors.extend(b.errors.iter().cloned());
+        }
+        r.trials = b.trials;
+        r.selected = b.selected;
+        r.failed_status = b.failed_status;
+        if stop || nothing_new {
+            break;
+        }
+    }
+    let mut r = report.expect("one batch ran");
+    r.wall_clock_s = wall0.elapsed().as_secs_f64();
+    Ok(r)
+}
+
+/// Run the trials of `study` (as expanded so far) that have no record yet.
+fn run_batch(
+    study: &Study,
+    m: &Manifest,
+    mut records: BTreeMap<String, TrialRecord>,
+    opts: &SweepOptions,
+) -> Result<SweepReport> {
+    let wall0 = Instant::now();
+    let m = m.clone();
     let selected = study.selected(opts.shard);
     let mut todo: Vec<&Trial> = selected
         .iter()

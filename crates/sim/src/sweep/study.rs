@@ -29,6 +29,7 @@ use jamflow_io::{parse_trial, TrialCase};
 use serde::{Deserialize, Serialize};
 use toml::Value;
 
+use super::refine::{Refine, RefineSection};
 use crate::run::case_hash;
 
 /// The top-level sections of a trial case; an axis or `[set]` name that does not start with one
@@ -46,6 +47,8 @@ struct StudyFile {
     axes: toml::Table,
     #[serde(default)]
     set: toml::Table,
+    #[serde(default)]
+    refine: Option<RefineSection>,
 }
 
 #[derive(Debug, Clone, Deserialize)]
@@ -99,7 +102,11 @@ pub struct Trial {
     pub stem: String,
     /// The axis values, formatted as in the key, in axis order.
     pub point: Vec<String>,
+    /// The axis values themselves, in axis order.
+    pub values: Vec<Value>,
     pub seed: u64,
+    /// 0 for the study's own trials, r for those added by refinement round r.
+    pub round: u32,
     /// The complete trial case this trial runs (base + overrides), as TOML.
     pub case_text: String,
     /// [`case_hash`] of `case_text`.
@@ -132,9 +139,14 @@ pub struct Study {
     /// Every trial in the deterministic order: points in the product order of the axes, the
     /// seeds innermost.
     pub trials: Vec<Trial>,
-    /// Hash of the name and every trial's key and case hash: equal iff two studies run the
-    /// same trials.
+    /// Hash of the name, the refinement settings and every trial's key and case hash: equal iff
+    /// two studies run the same trials.
     pub id: String,
+    /// The base case with the `[set]` overrides applied (each trial adds its axis values).
+    pub(crate) tree: toml::Table,
+    /// Adaptive refinement (`[refine]`), if any: rounds of trials added after the study's own
+    /// (see [`super::refine`]).
+    pub refine: Option<Refine>,
 }
 
 /// `--shard K/N` (1-based K).
@@ -418,6 +430,65 @@ fn parse_error_text(e: &toml::de::Error) -> String {
         .replace("TOML parse error", "parse error")
 }
 
+/// One trial of the study: the base tree with the axis values `vals` (in axis order) and the
+/// seed applied, named by its key; its case text is checked to parse.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn build_trial(
+    f: &str,
+    name: &str,
+    axes: &[Axis],
+    tree: &toml::Table,
+    vals: &[Value],
+    seed: u64,
+    index: usize,
+    round: u32,
+) -> Result<Trial> {
+    let mut t = tree.clone();
+    let mut point = Vec::with_capacity(axes.len());
+    for (a, v) in axes.iter().zip(vals) {
+        point.push(format_value(v));
+        apply(&mut t, &a.path, v.clone())
+            .map_err(|e| invalid(f, &format!("axes.{}", a.name), e))?;
+    }
+    let key = axes
+        .iter()
+        .zip(&point)
+        .map(|(a, v)| format!("{}={v}", a.name))
+        .chain(std::iter::once(format!("seed={seed}")))
+        .collect::<Vec<_>>()
+        .join(";");
+    let stem = stem_of(&key);
+    apply(
+        &mut t,
+        &["trial".into(), "seed".into()],
+        Value::Integer(seed as i64),
+    )
+    .map_err(|e| anyhow!("{f}: {e}"))?;
+    apply(
+        &mut t,
+        &["run".into(), "name".into()],
+        Value::String(format!("{name}:{key}")),
+    )
+    .map_err(|e| anyhow!("{f}: {e}"))?;
+    // `jamflow run trials/<key>/case.toml` reproduces the trial: 1 DEM thread
+    apply(&mut t, &["run".into(), "threads".into()], Value::Integer(1))
+        .map_err(|e| anyhow!("{f}: {e}"))?;
+    let case_text = toml::to_string(&t).map_err(|e| anyhow!("{f}: {e}"))?;
+    parse_trial(&case_text, &format!("{f} (trial {key})")).map_err(|e| anyhow!("{e}"))?;
+    let case_hash = case_hash(&case_text);
+    Ok(Trial {
+        index,
+        key,
+        stem,
+        point,
+        values: vals.to_vec(),
+        seed,
+        round,
+        case_text,
+        case_hash,
+    })
+}
+
 impl Study {
     /// Load a study file.
     pub fn load(path: &Path) -> Result<Study> {
@@ -657,58 +728,24 @@ impl Study {
                 idx[k] = r % a.values.len();
                 r /= a.values.len();
             }
-            let mut pt = tree.clone();
-            let mut point = Vec::with_capacity(axes.len());
-            for (k, a) in axes.iter().enumerate() {
-                let v = a.values[idx[k]].clone();
-                point.push(format_value(&v));
-                apply(&mut pt, &a.path, v)
-                    .map_err(|e| invalid(&f, &format!("axes.{}", a.name), e))?;
-            }
+            let vals: Vec<Value> = axes
+                .iter()
+                .enumerate()
+                .map(|(k, a)| a.values[idx[k]].clone())
+                .collect();
             for &seed in &seeds {
-                let key = axes
-                    .iter()
-                    .zip(&point)
-                    .map(|(a, v)| format!("{}={v}", a.name))
-                    .chain(std::iter::once(format!("seed={seed}")))
-                    .collect::<Vec<_>>()
-                    .join(";");
-                let stem = stem_of(&key);
-                if !stems.insert(stem.clone()) {
-                    bail!("{f}: two trials have the file name {stem} (axis values that differ only in characters outside [A-Za-z0-9._=,+-])");
+                let t = build_trial(&f, &name, &axes, &tree, &vals, seed, trials.len(), 0)?;
+                if !stems.insert(t.stem.clone()) {
+                    bail!("{f}: two trials have the file name {} (axis values that differ only in characters outside [A-Za-z0-9._=,+-])", t.stem);
                 }
-                let mut t = pt.clone();
-                apply(
-                    &mut t,
-                    &["trial".into(), "seed".into()],
-                    Value::Integer(seed as i64),
-                )
-                .map_err(|e| anyhow!("{f}: {e}"))?;
-                apply(
-                    &mut t,
-                    &["run".into(), "name".into()],
-                    Value::String(format!("{name}:{key}")),
-                )
-                .map_err(|e| anyhow!("{f}: {e}"))?;
-                // `jamflow run trials/<key>/case.toml` reproduces the trial: 1 DEM thread
-                apply(&mut t, &["run".into(), "threads".into()], Value::Integer(1))
-                    .map_err(|e| anyhow!("{f}: {e}"))?;
-                let case_text = toml::to_string(&t).map_err(|e| anyhow!("{f}: {e}"))?;
-                parse_trial(&case_text, &format!("{f} (trial {key})"))
-                    .map_err(|e| anyhow!("{e}"))?;
-                let case_hash = case_hash(&case_text);
-                trials.push(Trial {
-                    index: trials.len(),
-                    key,
-                    stem,
-                    point: point.clone(),
-                    seed,
-                    case_text,
-                    case_hash,
-                });
+                trials.push(t);
             }
         }
+        let refine = sf.refine.map(|r| r.check(&f, &axes)).transpose()?;
         let mut id_text = format!("{name}\n");
+        if let Some(r) = &refine {
+            id_text.push_str(&format!("refine {r:?}\n"));
+        }
         for t in &trials {
             id_text.push_str(&format!("{} {}\n", t.key, t.case_hash));
         }
@@ -724,16 +761,19 @@ impl Study {
             axes,
             seeds,
             trials,
+            tree,
+            refine,
         })
     }
 
-    /// The trials of a shard (all trials without one), in order.
+    /// The trials of a shard (all trials without one), in order. A shard holds only the
+    /// study's own trials (round 0): refinement rounds run unsharded.
     pub fn selected(&self, shard: Option<Shard>) -> Vec<&Trial> {
         self.trials
             .iter()
             .filter(|t| match shard {
                 None => true,
-                Some(s) => s.contains(t.index),
+                Some(s) => t.round == 0 && s.contains(t.index),
             })
             .collect()
     }
