@@ -14,18 +14,25 @@
 //! | [`arch`] | arch in the mid slab z ∈ (3.55, 3.65) mm and its fit x = Ay² + By + C (V34) |
 //! | [`stress`] | contact stress σ_con(x) **\[D\]**, axial contact force across a plane, reactions (V35) |
 //! | [`stats`] | Wilson interval, mean ± sd, least-squares line fits (aggregates over seeds) |
+//! | [`logistic`] | logistic fit of P_jam(x), ML and Firth's penalised likelihood; x at a given P (delta method) |
+//! | [`zones`] | φ_threshold / φ_critical read from the data with brackets; the silo's critical-ratio bracket |
+//! | [`censored`] | the right-censored (geometric) MLE of ⟨N_p⟩ and its interval |
 //! | [`trial`] | one trial's summary (N_p, dn/dt, T*_jam, …) from a counter and a detector |
 
 pub mod arch;
+pub mod censored;
 pub mod column;
 pub mod crossings;
 pub mod error;
 pub mod jam;
+pub mod logistic;
 pub mod stats;
 pub mod stress;
 pub mod trial;
+pub mod zones;
 
 pub use arch::{find_arch, fit_parabola, Arch, ArchConfig, ParabolaFit};
+pub use censored::{censored_mean, CensoredMean};
 pub use column::{
     compare_column, ergun_gradient, find_packed_column, ColumnComparison, ColumnConfig,
     FluidProperties, PackedColumn, PlaneProfile,
@@ -36,6 +43,7 @@ pub use jam::{
     JamCriterion, JamDetector, JamOutcome, JamSample, JamType, MovingParticle, StopPolicy,
     TrialState,
 };
+pub use logistic::{fit_logistic, LogisticFit, LogisticMethod, XAtP};
 pub use stats::{
     line_fit, line_fit_through_origin, mean_sd, spearman, wilson_interval, LineFit, MeanSd,
     Proportion,
@@ -45,6 +53,7 @@ pub use stress::{
     Reactions, StressConfig, StressSample,
 };
 pub use trial::TrialSummary;
+pub use zones::{jam_bracket_decreasing, zone_boundaries, BinomialPoint, Boundary, Zones};
 
 /// SPEC §4 geometry constants of the jamming case (m).
 pub mod geometry {

@@ -203,3 +203,20 @@ fn ranks(v: &[f64]) -> Vec<f64> {
     }
     r
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    // Wilson for 3/10 by hand: p̂ = 0.3, z² = 3.841459, 1 + z²/n = 1.3841459;
+    // centre = (0.3 + 0.1920729)/1.3841459 = 0.3555066;
+    // half = 1.959964/1.3841459 · sqrt(0.021 + 0.0096036) = 1.4160159 · 0.1749389 = 0.2477153;
+    // interval [0.1077913, 0.6032219] (python3: 0.10779126740630099, 0.6032218525388546).
+    #[test]
+    fn wilson_three_of_ten_matches_hand_computation() {
+        let p = wilson_interval(3, 10, Z95).unwrap();
+        assert_eq!(p.p, 0.3);
+        assert!((p.lo - 0.10779126740630099).abs() < 1e-12, "{p:?}");
+        assert!((p.hi - 0.6032218525388546).abs() < 1e-12, "{p:?}");
+    }
+}
