@@ -45,10 +45,12 @@ enum Cmd {
         #[arg(long)]
         check: bool,
     },
-    /// Validation suites: dem, cfd, coupling, jamming, sweep. Every check is reported, failures included.
+    /// Validation suites: dem, cfd, coupling, jamming, sweep, study DIR. Every check is reported, failures included.
     Validate {
-        /// Suite name: dem | cfd | coupling | jamming | sweep
+        /// Suite name: dem | cfd | coupling | jamming | sweep | study
         suite: String,
+        /// The sweep folder (only for `study`).
+        dir: Option<PathBuf>,
         /// Print a JSON array of checks.
         #[arg(long)]
         json: bool,
@@ -112,8 +114,17 @@ fn real_main() -> anyhow::Result<i32> {
             quiet,
             check,
         } => dem_cmd::run(&case, out, restart, threads, stop_at, quiet, check),
-        Cmd::Validate { suite, json, quick } => {
+        Cmd::Validate {
+            suite,
+            dir,
+            json,
+            quick,
+        } => {
+            if dir.is_some() && suite != "study" {
+                anyhow::bail!("only `jamflow validate study DIR` takes a folder");
+            }
             let checks = match suite.as_str() {
+                "study" => sweep_cmd::validate_study(dir.as_deref())?,
                 "dem" => dem_cmd::validate(quick),
                 "cfd" => cfd_cmd::validate(quick)?,
                 "coupling" => coupled_cmd::validate(quick),
@@ -124,7 +135,7 @@ fn real_main() -> anyhow::Result<i32> {
                 ),
                 other => {
                     anyhow::bail!(
-                        "unknown validation suite '{other}' (known: dem, cfd, coupling, jamming, sweep)"
+                        "unknown validation suite '{other}' (known: dem, cfd, coupling, jamming, sweep, study)"
                     )
                 }
             };

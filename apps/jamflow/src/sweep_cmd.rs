@@ -164,3 +164,11 @@ pub fn validate(quick: bool) -> Vec<jamflow_core::Check> {
         )],
     }
 }
+
+/// `jamflow validate study DIR`: the V25–V36 statements on a sweep folder.
+pub fn validate_study(dir: Option<&Path>) -> Result<Vec<jamflow_core::Check>> {
+    let dir = dir.context(
+        "`jamflow validate study` needs the sweep folder: jamflow validate study DIR [--json]",
+    )?;
+    jamflow_sim::analysis::validate::validate_dir(dir)
+}

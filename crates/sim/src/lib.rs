@@ -4,6 +4,7 @@
 
 #![recursion_limit = "256"]
 
+pub mod analysis;
 pub mod coupled;
 pub mod run;
 pub mod setup;

@@ -3,8 +3,9 @@
 //! reference; then killed with SIGKILL several times while trials run and resumed until done;
 //! then as N = 1, 2, 3 shards merged. Tables are compared on every column but the wall clock.
 //!
-//! Check ids: `resume-kill`, `resume-skip`, `resume-other-study`, `shards-1`, `shards-2`,
-//! `shards-3`.
+//! Check ids: `stats-wilson`, `stats-logistic`, `stats-firth-separated`, `stats-censored`
+//! (the study statistics against hand-computed values, milliseconds), `resume-kill`,
+//! `resume-skip`, `resume-other-study`, `shards-1`, `shards-2`, `shards-3`.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
@@ -231,8 +232,116 @@ pub fn shards_and_merge(
     Ok((rows, merged))
 }
 
-/// The checks. `exe` is the jamflow binary (`std::env::current_exe()` from the command line).
+/// The checks: [`stats_checks`] first (milliseconds), then the machinery. `exe` is the jamflow
+/// binary (`std::env::current_exe()` from the command line).
 pub fn checks(exe: &Path, quick: bool, jobs: usize) -> Vec<Check> {
+    let mut out = stats_checks();
+    out.extend(machinery_checks(exe, quick, jobs));
+    out
+}
+
+fn close(a: f64, b: f64, rel: f64) -> bool {
+    a.is_finite() && (a - b).abs() <= rel * b.abs().max(1e-300)
+}
+
+/// `stats-wilson`, `stats-logistic`, `stats-firth-separated`, `stats-censored`: the study
+/// statistics against values computed by hand or independently (plain Newton iterations in
+/// python3, no libraries; the derivations are in the unit tests of `jamflow-study`). They run in
+/// milliseconds, with and without `--quick`.
+pub fn stats_checks() -> Vec<Check> {
+    use jamflow_study::stats::Z95;
+    use jamflow_study::{censored_mean, fit_logistic, wilson_interval, LogisticMethod};
+    let mut out = Vec::new();
+    // Wilson 3/10: centre 0.3555066, half-width 0.2477153
+    let expect = (0.10779126740630099, 0.6032218525388546);
+    let w = wilson_interval(3, 10, Z95);
+    let got = w.map(|p| (p.lo, p.hi));
+    out.push(
+        Check::boolean(
+            "stats-wilson",
+            "Wilson 95 % interval of 3/10",
+            json!([expect.0, expect.1]),
+            json!(got.map(|g| [g.0, g.1])),
+            got.is_some_and(|g| close(g.0, expect.0, 1e-12) && close(g.1, expect.1, 1e-12)),
+        )
+        .with_note("hand computation: (p + z^2/2n)/(1 + z^2/n) -+ z/(1 + z^2/n) sqrt(p(1-p)/n + z^2/4n^2), rel. tol 1e-12"),
+    );
+    // ML logistic on x = 0.1..0.5, k = 0,1,3,6,9 of 10
+    let (xs, ks, ns) = ([0.1, 0.2, 0.3, 0.4, 0.5], [0, 1, 3, 6, 9], [10u64; 5]);
+    let expect = [
+        -5.502137466166982,
+        15.160546011702232,
+        1.4866042678866882,
+        4.069199762032114,
+        0.3629247562666907,
+    ];
+    let f = fit_logistic(&xs, &ks, &ns, LogisticMethod::MaximumLikelihood).ok();
+    let got = f.map(|f| {
+        [
+            f.beta0,
+            f.beta1,
+            f.se_beta0,
+            f.se_beta1,
+            f.x_at(0.5).map_or(f64::NAN, |x| x.x),
+        ]
+    });
+    out.push(
+        Check::boolean(
+            "stats-logistic",
+            "ML logistic fit (beta0, beta1, se0, se1, x at P = 0.5) of k = 0,1,3,6,9 of 10 at x = 0.1..0.5",
+            json!(expect),
+            json!(got),
+            f.is_some_and(|f| f.converged)
+                && got.is_some_and(|g| g.iter().zip(&expect).all(|(a, b)| close(*a, *b, 1e-8))),
+        )
+        .with_note("reference: independent Newton iterations in python3; rel. tol 1e-8"),
+    );
+    // Firth on separated data
+    let (xs, ks, ns) = ([0.1, 0.2, 0.3, 0.4], [0, 0, 10, 10], [10u64; 4]);
+    let expect = [-15.120324868914887, 60.48129947565955, 0.25];
+    let f = fit_logistic(&xs, &ks, &ns, LogisticMethod::Firth).ok();
+    let got = f.map(|f| [f.beta0, f.beta1, f.x_at(0.5).map_or(f64::NAN, |x| x.x)]);
+    out.push(
+        Check::boolean(
+            "stats-firth-separated",
+            "Firth logistic fit of perfectly separated data (k = 0,0,10,10 of 10 at x = 0.1..0.4): finite, converged, beta0, beta1, x at P = 0.5",
+            json!(expect),
+            json!({"estimates": got, "converged": f.map(|f| f.converged), "se_beta1": f.map(|f| f.se_beta1)}),
+            f.is_some_and(|f| f.converged && f.se_beta1.is_finite())
+                && got.is_some_and(|g| g.iter().zip(&expect).all(|(a, b)| close(*a, *b, 1e-8))),
+        )
+        .with_note("ML has no finite estimate here; reference: python3 Newton with step halving on the penalised likelihood; x at 0.5 = 0.25 by symmetry"),
+    );
+    // censored mean: jammed 10, 20, 30; censored 50, 40
+    let c = censored_mean(&[
+        (10.0, true),
+        (20.0, true),
+        (50.0, false),
+        (30.0, true),
+        (40.0, false),
+    ]);
+    let expect = [50.0, 15.945512385147676, 156.78392387870872, 20.0];
+    let got = [
+        c.mean.unwrap_or(f64::NAN),
+        c.lo.unwrap_or(f64::NAN),
+        c.hi.unwrap_or(f64::NAN),
+        c.jammed_only.map_or(f64::NAN, |m| m.mean),
+    ];
+    out.push(
+        Check::boolean(
+            "stats-censored",
+            "censored geometric MLE of <N_p> (mean, 95 % lo, hi) and the jammed-only mean: jammed 10, 20, 30; censored at 50, 40",
+            json!(expect),
+            json!(got),
+            got.iter().zip(&expect).all(|(a, b)| close(*a, *b, 1e-12)),
+        )
+        .with_note("hand computation: 150/3 = 50; 50 exp(-+1.96 sqrt(1/3 + 1/150)); (10+20+30)/3 = 20"),
+    );
+    out
+}
+
+/// The sweep machinery checks (resume-*, shards-*).
+pub fn machinery_checks(exe: &Path, quick: bool, jobs: usize) -> Vec<Check> {
     let jobs = jobs.max(1);
     let ids = [
         "resume-kill",
