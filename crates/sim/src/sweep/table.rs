@@ -304,6 +304,27 @@ pub fn check_records(
     Ok(())
 }
 
+/// A record's values in the order of the current [`SUMMARY_COLUMNS`], looked up by column
+/// name: a record written by a jamflow with fewer summary columns (e.g. before the silo columns
+/// were added) gets empty cells for the new ones instead of a short row.
+fn aligned_values(r: &TrialRecord) -> Vec<String> {
+    let current = SUMMARY_COLUMNS.iter().map(|c| c.0);
+    if r.columns.len() == SUMMARY_COLUMNS.len() && r.columns.iter().map(String::as_str).eq(current)
+    {
+        return r.values.clone();
+    }
+    SUMMARY_COLUMNS
+        .iter()
+        .map(|(name, _)| {
+            r.columns
+                .iter()
+                .position(|c| c == name)
+                .and_then(|i| r.values.get(i).cloned())
+                .unwrap_or_default()
+        })
+        .collect()
+}
+
 /// `results.csv` of the records, in manifest order.
 pub fn results_csv(m: &Manifest, records: &BTreeMap<String, TrialRecord>) -> Result<Vec<u8>> {
     let mut w = csv::Writer::from_writer(Vec::new());
@@ -314,7 +335,7 @@ pub fn results_csv(m: &Manifest, records: &BTreeMap<String, TrialRecord>) -> Res
             row.push(r.key.clone());
             row.extend(r.point.iter().cloned());
             row.push(r.seed.to_string());
-            row.extend(r.values.iter().cloned());
+            row.extend(aligned_values(r));
             row.push(format!("{}", r.wall_clock_s));
             w.write_record(&row)?;
         }
@@ -562,6 +583,59 @@ mod tests {
         let e =
             "key,phi0,seed,status,wall_clock_s\nk1,0.1,1,completed,3.5\nk1,0.1,1,completed,3.5\n";
         assert!(compare_results(a, e).unwrap_err().contains("appears twice"));
+    }
+
+    #[test]
+    fn sweep_results_of_records_with_older_columns_stay_rectangular() {
+        let m = Manifest {
+            format: FORMAT,
+            study: "s".into(),
+            study_id: "id".into(),
+            description: None,
+            study_file: "f".into(),
+            base_case: "b".into(),
+            keep: Keep::Tables,
+            jamflow_version: "0".into(),
+            axes: vec!["phi0".into()],
+            seeds: vec![1],
+            trials: vec![ManifestTrial {
+                key: "phi0=0.1;seed=1".into(),
+                stem: "phi0=0.1,seed=1".into(),
+                seed: 1,
+                point: vec!["0.1".into()],
+                case_hash: "h".into(),
+            }],
+        };
+        // a record from before the two silo columns: 26 columns, status and jamflow_version set
+        let old: Vec<String> = SUMMARY_COLUMNS[..26]
+            .iter()
+            .map(|c| c.0.to_string())
+            .collect();
+        let mut vals = vec![String::new(); 26];
+        vals[0] = "completed".into();
+        vals[25] = "0.1.0".into();
+        let r = TrialRecord {
+            format: FORMAT,
+            study: "s".into(),
+            key: "phi0=0.1;seed=1".into(),
+            stem: "phi0=0.1,seed=1".into(),
+            seed: 1,
+            point: vec!["0.1".into()],
+            case_hash: "h".into(),
+            jamflow_version: "0".into(),
+            columns: old,
+            values: vals,
+            wall_clock_s: 1.0,
+        };
+        let recs: BTreeMap<String, TrialRecord> = [(r.key.clone(), r)].into_iter().collect();
+        let text = String::from_utf8(results_csv(&m, &recs).unwrap()).unwrap();
+        let (h, rows) = read_results(&text).unwrap();
+        let row = &rows["phi0=0.1;seed=1"];
+        assert_eq!(row.len(), h.len());
+        let col = |n: &str| row[h.iter().position(|c| c == n).unwrap()].clone();
+        assert_eq!(col("status"), "completed");
+        assert_eq!(col("jamflow_version"), "0.1.0");
+        assert_eq!(col("silo_diameter_m"), "");
     }
 
     #[test]

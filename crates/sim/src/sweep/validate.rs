@@ -532,3 +532,28 @@ pub fn machinery_checks(exe: &Path, quick: bool, jobs: usize) -> Vec<Check> {
     }
     out
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn stats_checks_pass_and_run_in_milliseconds() {
+        let t0 = Instant::now();
+        let cs = stats_checks();
+        assert!(t0.elapsed() < Duration::from_millis(200));
+        let ids: Vec<&str> = cs.iter().map(|c| c.id.as_str()).collect();
+        assert_eq!(
+            ids,
+            [
+                "stats-wilson",
+                "stats-logistic",
+                "stats-firth-separated",
+                "stats-censored"
+            ]
+        );
+        for c in &cs {
+            assert!(c.pass, "{}: {} vs {}", c.id, c.measured, c.expected);
+        }
+    }
+}
