@@ -384,6 +384,38 @@ fn varies(q: &[Option<f64>]) -> bool {
         .any(|x| (x - v[0]).abs() > 1e-9 * v[0].abs().max(1e-12))
 }
 
+/// Firth fit of P_jam(x), or why there is none. Data with no jam at all, or with every trial
+/// jammed, do not identify the curve (Firth's estimate is then set by the penalty alone), so no
+/// fit is reported for them.
+fn logistic_of(bp: &[BinomialPoint], x_name: &str) -> (Option<LogisticFit>, Option<String>) {
+    let (k, n): (u64, u64) = bp.iter().fold((0, 0), |a, p| (a.0 + p.k, a.1 + p.n));
+    if n > 0 && k == 0 {
+        return (
+            None,
+            Some(format!(
+                "no jam at any tested {x_name}: the logistic curve is not identified"
+            )),
+        );
+    }
+    if n > 0 && k == n {
+        return (
+            None,
+            Some(format!(
+                "every trial jammed at every tested {x_name}: the logistic curve is not identified"
+            )),
+        );
+    }
+    match fit_logistic(
+        &bp.iter().map(|p| p.x).collect::<Vec<_>>(),
+        &bp.iter().map(|p| p.k).collect::<Vec<_>>(),
+        &bp.iter().map(|p| p.n).collect::<Vec<_>>(),
+        LogisticMethod::Firth,
+    ) {
+        Ok(f) => (Some(f), None),
+        Err(e) => (None, Some(e.to_string())),
+    }
+}
+
 fn read_stress(path: &Path) -> Result<Vec<[f64; 3]>> {
     let text =
         std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
@@ -637,15 +669,7 @@ pub fn analyse(dir: &Path) -> Result<StudyAnalysis> {
             })
             .collect();
         let zones = jamflow_study::zone_boundaries(&bp);
-        let (logistic, logistic_error) = match fit_logistic(
-            &bp.iter().map(|p| p.x).collect::<Vec<_>>(),
-            &bp.iter().map(|p| p.k).collect::<Vec<_>>(),
-            &bp.iter().map(|p| p.n).collect::<Vec<_>>(),
-            LogisticMethod::Firth,
-        ) {
-            Ok(f) => (Some(f), None),
-            Err(e) => (None, Some(e.to_string())),
-        };
+        let (logistic, logistic_error) = logistic_of(&bp, "phi0");
         // dn/dt_max
         let used: Vec<usize> = match zones.threshold.value {
             Some(th) => ps
@@ -929,15 +953,7 @@ pub fn analyse(dir: &Path) -> Result<StudyAnalysis> {
                 })
                 .collect();
             let (all, none) = jam_bracket_decreasing(&bp);
-            let (logistic, logistic_error) = match fit_logistic(
-                &bp.iter().map(|p| p.x).collect::<Vec<_>>(),
-                &bp.iter().map(|p| p.k).collect::<Vec<_>>(),
-                &bp.iter().map(|p| p.n).collect::<Vec<_>>(),
-                LogisticMethod::Firth,
-            ) {
-                Ok(f) => (Some(f), None),
-                Err(e) => (None, Some(e.to_string())),
-            };
+            let (logistic, logistic_error) = logistic_of(&bp, "R");
             silo_groups.push(SiloGroup {
                 label,
                 r_ratio: ps.iter().map(|&p| pr[p].unwrap()).collect(),

@@ -189,6 +189,18 @@ fn case1_synthetic_study_passes_v25_to_v30_and_tables_are_written() {
     assert!(f.converged && f.beta1 > 0.0);
     let mid = f.x_at(0.5).unwrap().x;
     assert!((mid - 0.3).abs() < 0.02, "P = 0.5 at φ0 = {mid}");
+    // R = 3.2 never jams: zones undecided (threshold at the top, open above), no logistic fit,
+    // dn/dt_max from the largest φ0 only
+    let g32 = a.groups.iter().find(|g| g.r_ratio == Some(3.2)).unwrap();
+    assert_eq!(g32.zones.threshold.value, Some(0.6));
+    assert!(!g32.zones.threshold.decided && g32.zones.critical.value.is_none());
+    assert!(g32.logistic.is_none());
+    assert!(g32
+        .logistic_error
+        .as_deref()
+        .unwrap()
+        .contains("not identified"));
+    assert_eq!(g32.rate_max.as_ref().unwrap().phi0_used, vec![0.6]);
     // dn/dt_max of R = 2.4: trials at φ0 >= 0.2, mean of 100·NOISE6 = 100
     let rm = g.rate_max.as_ref().unwrap();
     assert_eq!(rm.phi0_used, vec![0.2, 0.3, 0.4, 0.5, 0.6]);

@@ -208,8 +208,8 @@ fn v26(a: &StudyAnalysis) -> Check {
             .collect();
         if th.len() < 2 || cr.len() < 2 {
             why.push(format!(
-                "U_b {:?}: {} R with a decided phi_threshold, {} with a decided phi_critical (need 2 each)",
-                a.groups[part[0]].ub_m_s,
+                "U_b {}: {} R with a decided phi_threshold, {} with a decided phi_critical (need 2 each)",
+                a.groups[part[0]].ub_m_s.map_or("unknown".to_string(), |u| format!("{u} m/s")),
                 th.len(),
                 cr.len()
             ));
