@@ -558,7 +558,15 @@ fn v31(a: &StudyAnalysis) -> Check {
         );
     }
     let (lx, ly): (Vec<f64>, Vec<f64>) = low.iter().copied().unzip();
-    let f = line_fit_through_origin(&lx, &ly).expect("2 positive U_b");
+    let Some(f) = line_fit_through_origin(&lx, &ly) else {
+        return undecided(
+            id,
+            q,
+            exp,
+            all,
+            "no line through the origin (every U_b is 0)".into(),
+        );
+    };
     let dev: Vec<f64> = low
         .iter()
         .map(|(x, y)| (y - f.slope * x) / (f.slope * x))
