@@ -4,7 +4,7 @@
 //! extra series) before [`write_png`](crate::write_png) if needed. Units are those named in the
 //! axis labels: lengths in mm, pressures in Pa, time as the dimensionless t*.
 
-use crate::render::fmt_sig;
+use crate::format::fmt_sig;
 use crate::{Figure, Series, Style};
 
 /// Discharged particle count against dimensionless time: `(t*, N)` pairs, drawn as a line.

@@ -47,10 +47,19 @@
 
 use std::path::{Path, PathBuf};
 
+mod axes;
+mod clip;
+mod colorbar;
+mod colormap;
 pub mod figures;
 mod font;
+mod format;
+mod legend;
+mod plot;
 mod render;
+mod svg;
 mod text;
+mod validate;
 
 pub use figures::{arch_figure, discharge_figure, pressure_drop_figure, pressure_profile_figure};
 
@@ -67,6 +76,20 @@ pub enum Style {
     Points,
     /// Both.
     LineAndPoints,
+    /// A dashed polyline (for fitted curves and reference lines), no markers.
+    Dashed,
+}
+
+impl Style {
+    /// Whether the style draws a line (solid or dashed).
+    pub fn has_line(self) -> bool {
+        self != Style::Points
+    }
+
+    /// Whether the style draws a marker at each point.
+    pub fn has_markers(self) -> bool {
+        matches!(self, Style::Points | Style::LineAndPoints)
+    }
 }
 
 /// One data set of a figure.
@@ -82,6 +105,16 @@ pub struct Series {
     /// (not offsets), so asymmetric intervals need no special case. Must have the same length
     /// as `points`; a pair with a non-finite end draws no bar.
     pub y_err: Option<Vec<(f64, f64)>>,
+    /// Optional horizontal error bars: one `(x_low, x_high)` per point, absolute x values, the
+    /// same rules as `y_err`.
+    pub x_err: Option<Vec<(f64, f64)>>,
+    /// Optional shaded band: one `(y_low, y_high)` per point (absolute), drawn as a translucent
+    /// area in the series' colour under the line, e.g. mean ± sd along a profile. Points with a
+    /// non-finite end break the band.
+    pub band: Option<Vec<(f64, f64)>>,
+    /// Colour override (RGB); `None`: the palette colour of the series' index (see
+    /// [`palette_color`]). Give a fitted line the colour of its data this way.
+    pub color: Option<[u8; 3]>,
 }
 
 impl Series {
@@ -91,7 +124,7 @@ impl Series {
             label: label.into(),
             points,
             style,
-            y_err: None,
+            ..Self::default()
         }
     }
 
@@ -99,6 +132,110 @@ impl Series {
     pub fn with_y_err(mut self, y_err: Vec<(f64, f64)>) -> Self {
         self.y_err = Some(y_err);
         self
+    }
+
+    /// Add horizontal error bars (absolute `(x_low, x_high)` per point).
+    pub fn with_x_err(mut self, x_err: Vec<(f64, f64)>) -> Self {
+        self.x_err = Some(x_err);
+        self
+    }
+
+    /// Add a shaded band (absolute `(y_low, y_high)` per point).
+    pub fn with_band(mut self, band: Vec<(f64, f64)>) -> Self {
+        self.band = Some(band);
+        self
+    }
+
+    /// Draw the series in `rgb` instead of its palette colour.
+    pub fn with_color(mut self, rgb: [u8; 3]) -> Self {
+        self.color = Some(rgb);
+        self
+    }
+}
+
+/// The colour the `index`-th series gets when it has no [`Series::color`] (Okabe–Ito
+/// colour-blind-safe palette, cycling after seven).
+pub fn palette_color(index: usize) -> [u8; 3] {
+    render::palette_rgb(index)
+}
+
+/// A shaded vertical strip `lo <= x <= hi` over the whole plot height (an interval on the x
+/// axis, e.g. a published bracket), or a vertical line where `lo == hi`; listed in the legend
+/// when `label` is not empty.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct XSpan {
+    /// Legend text (may be empty).
+    pub label: String,
+    /// Left end, data units.
+    pub lo: f64,
+    /// Right end, data units (`>= lo`).
+    pub hi: f64,
+    /// RGB colour of the strip (drawn translucent) or line.
+    pub color: [u8; 3],
+}
+
+/// A scalar on a rectangular grid of cells, drawn as filled cells coloured by value (viridis:
+/// dark = low, yellow = high) with a colour bar right of the plot.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct CellMap {
+    /// Cell edges along x, increasing, `nx + 1` values (data units).
+    pub x_edges: Vec<f64>,
+    /// Cell edges along y, increasing, `ny + 1` values.
+    pub y_edges: Vec<f64>,
+    /// `ny * nx` values, row by row from the lowest y (`values[j * nx + i]` is the cell
+    /// `x_edges[i]..x_edges[i+1]`, `y_edges[j]..y_edges[j+1]`); a non-finite value is a cell
+    /// without data, drawn light grey.
+    pub values: Vec<f64>,
+    /// Colour bar title (e.g. `"P_jam"`).
+    pub label: String,
+    /// Value range of the colour scale `(lo, hi)`, `lo < hi`; `None`: the finite values' extent.
+    pub range: Option<(f64, f64)>,
+}
+
+impl CellMap {
+    /// A map from cell **centres**: sorted distinct `xs` (nx) and `ys` (ny) and `ny * nx` values
+    /// (row by row from the lowest y). Edges are the midpoints between neighbouring centres; the
+    /// outer cells are as wide as their inner half (a single centre gets a cell of width 1, or
+    /// 10 % of its magnitude when that is larger).
+    pub fn from_centres(
+        xs: &[f64],
+        ys: &[f64],
+        values: Vec<f64>,
+        label: impl Into<String>,
+    ) -> Self {
+        Self {
+            x_edges: edges_from_centres(xs),
+            y_edges: edges_from_centres(ys),
+            values,
+            label: label.into(),
+            range: None,
+        }
+    }
+
+    /// Number of cells along x and y.
+    pub fn dims(&self) -> (usize, usize) {
+        (
+            self.x_edges.len().saturating_sub(1),
+            self.y_edges.len().saturating_sub(1),
+        )
+    }
+}
+
+/// Cell edges around sorted centres (see [`CellMap::from_centres`]).
+fn edges_from_centres(c: &[f64]) -> Vec<f64> {
+    match c.len() {
+        0 => Vec::new(),
+        1 => {
+            let half = 0.5 * (0.1 * c[0].abs()).max(1.0);
+            vec![c[0] - half, c[0] + half]
+        }
+        n => {
+            let mut e = Vec::with_capacity(n + 1);
+            e.push(c[0] - 0.5 * (c[1] - c[0]));
+            e.extend(c.windows(2).map(|w| 0.5 * (w[0] + w[1])));
+            e.push(c[n - 1] + 0.5 * (c[n - 1] - c[n - 2]));
+            e
+        }
     }
 }
 
@@ -120,6 +257,12 @@ pub struct Figure {
     pub y_range: Option<(f64, f64)>,
     /// Logarithmic y axis; points and bar ends with `y <= 0` are then left out.
     pub log_y: bool,
+    /// Logarithmic x axis; points with `x <= 0` are then left out.
+    pub log_x: bool,
+    /// Shaded x intervals (or vertical lines) drawn behind the data.
+    pub x_spans: Vec<XSpan>,
+    /// A filled cell map drawn behind the series, with a colour bar.
+    pub map: Option<CellMap>,
 }
 
 impl Figure {
@@ -196,8 +339,30 @@ pub fn write_png(path: &Path, fig: &Figure, width: u32, height: u32) -> Result<(
     })
 }
 
-/// Render and encode in memory; `path` is only used in error messages.
-fn encode_png(path: &Path, fig: &Figure, width: u32, height: u32) -> Result<Vec<u8>, ReportError> {
+/// Render `fig` as a `width` x `height` SVG document at `path`, atomically (as [`write_png`]).
+/// The SVG comes from the same layout code as the PNG: the same pixel geometry for grid, data,
+/// legend and colour bar, and every text as an SVG `<text>` element at the PNG's position with
+/// the PNG's width (`textLength`), in DejaVu Sans or the viewer's sans-serif.
+pub fn write_svg(path: &Path, fig: &Figure, width: u32, height: u32) -> Result<(), ReportError> {
+    let svg = svg_string(path, fig, width, height)?;
+    jamflow_core::atomic_write(path, svg.as_bytes()).map_err(|source| ReportError::Io {
+        path: path.to_path_buf(),
+        source,
+    })
+}
+
+/// The SVG document of `fig` in memory; `path` is only used in error messages.
+pub(crate) fn svg_string(
+    path: &Path,
+    fig: &Figure,
+    width: u32,
+    height: u32,
+) -> Result<String, ReportError> {
+    check_size(path, width, height)?;
+    render::render_svg(fig, width, height).map_err(|e| render_error(path, e))
+}
+
+fn check_size(path: &Path, width: u32, height: u32) -> Result<(), ReportError> {
     if width == 0 || height == 0 || width > MAX_SIDE || height > MAX_SIDE {
         return Err(ReportError::InvalidSize {
             path: path.to_path_buf(),
@@ -205,7 +370,11 @@ fn encode_png(path: &Path, fig: &Figure, width: u32, height: u32) -> Result<Vec<
             height,
         });
     }
-    let rgb = render::render_rgb(fig, width, height).map_err(|e| match e {
+    Ok(())
+}
+
+fn render_error(path: &Path, e: render::RenderError) -> ReportError {
+    match e {
         render::RenderError::Invalid(message) => ReportError::InvalidFigure {
             path: path.to_path_buf(),
             message,
@@ -214,7 +383,18 @@ fn encode_png(path: &Path, fig: &Figure, width: u32, height: u32) -> Result<Vec<
             path: path.to_path_buf(),
             message,
         },
-    })?;
+    }
+}
+
+/// Render and encode in memory; `path` is only used in error messages.
+pub(crate) fn encode_png(
+    path: &Path,
+    fig: &Figure,
+    width: u32,
+    height: u32,
+) -> Result<Vec<u8>, ReportError> {
+    check_size(path, width, height)?;
+    let rgb = render::render_rgb(fig, width, height).map_err(|e| render_error(path, e))?;
     let encode_err = |e: png::EncodingError| ReportError::Encode {
         path: path.to_path_buf(),
         message: e.to_string(),

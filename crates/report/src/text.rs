@@ -18,7 +18,7 @@ pub(crate) enum Align {
 }
 
 /// One piece of text to draw.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, PartialEq)]
 pub(crate) struct Label {
     pub text: String,
     /// Anchor in pixels.
