@@ -51,17 +51,33 @@ mod axes;
 mod clip;
 mod colorbar;
 mod colormap;
+mod csv_table;
 pub mod figures;
 mod font;
 mod format;
+mod grouping;
+mod html;
 mod legend;
+mod markdown;
 mod plot;
 mod render;
+pub mod report_page;
+mod sample_data;
+pub mod study_data;
+pub mod study_figures;
 mod svg;
 mod text;
 mod validate;
 
 pub use figures::{arch_figure, discharge_figure, pressure_drop_figure, pressure_profile_figure};
+pub use report_page::{
+    write_report, DrawnFigure, ReportMeta, ReportSummary, FIGURES_DIR, REPORT_FIGURE_SIZE,
+};
+pub use study_data::{
+    ArchRow, Estimate, MeanSd, NpFitRow, NpPoint, PointRow, RateMaxFit, RateMaxRow, SiloRow,
+    StressRow, StudyFigureData, ZoneAxis, ZoneRow,
+};
+pub use study_figures::{study_figures, Built, NotDrawn, StudyFigure};
 
 /// Largest accepted image side in pixels.
 pub const MAX_SIDE: u32 = 16_384;
