@@ -29,6 +29,34 @@ pub(crate) fn inv(c: f64, log: bool) -> f64 {
     }
 }
 
+/// Tick values for a log axis over `lo..=hi` (`0 < lo < hi`): powers of ten, or where fewer
+/// than `min` of those fall inside, 1-2-5 multiples, or else every 1..9 multiple.
+pub(crate) fn log_ticks(lo: f64, hi: f64, min: usize) -> Vec<f64> {
+    if !(lo > 0.0 && hi > lo && hi.is_finite()) {
+        return Vec::new();
+    }
+    let (k0, k1) = (lo.log10().floor() as i32 - 1, hi.log10().ceil() as i32 + 1);
+    let with = |mults: &[f64]| -> Vec<f64> {
+        (k0..=k1)
+            .flat_map(|k| mults.iter().map(move |m| m * 10f64.powi(k)))
+            .filter(|v| *v >= lo * (1.0 - 1e-12) && *v <= hi * (1.0 + 1e-12))
+            .collect()
+    };
+    let sets: [&[f64]; 3] = [
+        &[1.0],
+        &[1.0, 2.0, 5.0],
+        &[1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0],
+    ];
+    let mut last = Vec::new();
+    for mults in sets {
+        last = with(mults);
+        if last.len() >= min {
+            break;
+        }
+    }
+    last
+}
+
 /// Data extent plus 5 % padding (in axis space); degenerate extents are widened.
 fn padded(lo: f64, hi: f64) -> (f64, f64) {
     let span = hi - lo;
@@ -155,6 +183,19 @@ mod tests {
         };
         let (_, yr) = ranges(&log).unwrap();
         assert!(yr.0 > 0.0 && yr.0 < 1e-3 && yr.1 > 1e2);
+    }
+
+    #[test]
+    fn log_ticks_densify_on_short_ranges() {
+        assert_eq!(log_ticks(0.5, 2000.0, 3), vec![1.0, 10.0, 100.0, 1000.0]);
+        let t = log_ticks(150.0, 3000.0, 3);
+        assert_eq!(t.len(), 4, "{t:?}"); // 200, 500, 1000, 2000
+        assert!((t[0] - 200.0).abs() < 1e-9 && (t[3] - 2000.0).abs() < 1e-9);
+        assert!(
+            log_ticks(1.2, 1.9, 3).is_empty(),
+            "no multiple of 1..9 inside"
+        );
+        assert!(log_ticks(0.0, 1.0, 3).is_empty());
     }
 
     #[test]

@@ -1,17 +1,32 @@
-//! jamflow-report: PNG figures drawn by the program itself.
+//! jamflow-report: PNG and SVG figures drawn by the program itself, and the study report page.
 //!
-//! Plain data in, file out: build a [`Figure`] (a few [`Series`] of `(x, y)` points, optional
-//! error bars, axis labels, optional fixed ranges, optional log-y) and call [`write_png`]. The
-//! builders in [`figures`] make the trial figures of the orifice experiment (discharge curve,
-//! pressure drop, pressure profile, arch with its fitted parabola).
+//! Plain data in, file out: build a [`Figure`] (a few [`Series`] of `(x, y)` points with
+//! optional y and x error bars, shaded bands, dashed fit lines, colour overrides; axis labels,
+//! optional fixed ranges, log x and/or log y; shaded [`XSpan`]s; optionally a filled
+//! [`CellMap`] with a colour bar) and call [`write_png`] or [`write_svg`]: both run the same
+//! layout and drawing code, so the two files show the same figure.
+//!
+//! * [`figures`]: the trial figures of the orifice experiment (discharge curve, pressure drop,
+//!   pressure profile, arch with its fitted parabola).
+//! * [`study_figures`](mod@study_figures) (module; [`study_figures()`] runs them all): one builder per paper figure of the study (Sun et
+//!   al. 2019, Figs 5–10, 13–15, 17, 19, and the silo of Appendix B) from the plain-data
+//!   [`StudyFigureData`] ([`study_data`]); each returns a [`StudyFigure`] (id, caption, figure)
+//!   or [`NotDrawn`] with the reason.
+//! * [`write_report`] ([`report_page`]): every drawable study figure as `figures/<id>.png` and
+//!   `.svg`, a self-contained `report.html` (inline SVG, captions, CSV tables, notes, the figures
+//!   not drawn and why) and a `report.md`, all written atomically.
+//!
+//! Cell maps use viridis (lightness rises with the value, readable in grey and by colour-blind
+//! readers); series use the Okabe–Ito palette ([`palette_color`]).
 //!
 //! # Rendering and text: why an embedded font, drawn by this crate
 //!
-//! Grid, axes, tick marks, lines, markers, error bars and the legend box are drawn by
-//! [`plotters`] (`default-features = false`, feature `bitmap_backend` only) into an in-memory
-//! RGB buffer; the PNG is encoded with the pure-Rust [`png`] crate and written with
+//! Grid, axes, tick marks, lines, markers, error bars, bands, map cells, the legend box and the
+//! colour bar are drawn by [`plotters`] (`default-features = false`, features `bitmap_backend`
+//! and `svg_backend`, both pure Rust) into an in-memory RGB buffer or SVG string; the PNG is
+//! encoded with the pure-Rust [`png`] crate; files are written with
 //! [`jamflow_core::atomic_write`] (temporary file in the same folder, fsync, rename), so a
-//! killed run never leaves a half-written PNG.
+//! killed run never leaves a half-written file.
 //!
 //! plotters' ways to draw text, and why none is used as is:
 //!
@@ -31,6 +46,9 @@
 //! kerning from the font's `kern` table) by this crate's small text module: title, axis labels
 //! (the y label rotated), tick numbers and legend entries are laid out here and blended into
 //! the buffer after plotters is done. plotters' own tick labels are switched off (transparent).
+//! In the SVG the same labels become `<text>` elements at the same anchors, in DejaVu Sans or the
+//! viewer's sans-serif, each stretched to the width measured with the embedded font
+//! (`textLength`), so the legend and colour bar fit whatever font the viewer has.
 //! The subset covers ASCII, Latin-1, Greek and a few math signs (Δ, µ, ², ⁻, −, ≈, …); other
 //! characters show as the font's `.notdef` box. See `src/font.rs` for the exact subset command.
 //!
@@ -43,6 +61,18 @@
 //! use jamflow_report::{figures, write_png};
 //! let fig = figures::discharge_figure(&[(0.0, 0.0), (1.0, 120.0), (2.0, 230.0)]);
 //! write_png(std::path::Path::new("out/discharge.png"), &fig, 900, 600).unwrap();
+//! ```
+//!
+//! The study report, from statistics filled into [`StudyFigureData`]:
+//!
+//! ```no_run
+//! use jamflow_report::{write_report, ReportMeta, StudyFigureData};
+//! let data = StudyFigureData::example(); // synthetic; fill from the sweep statistics instead
+//! let meta = ReportMeta { title: "Case 1".into(), ..ReportMeta::default() };
+//! let summary = write_report(std::path::Path::new("out/report"), &data, &meta).unwrap();
+//! for n in &summary.not_drawn {
+//!     eprintln!("{} not drawn: {}", n.id, n.reason);
+//! }
 //! ```
 
 use std::path::{Path, PathBuf};
@@ -420,6 +450,8 @@ pub(crate) fn encode_png(
         let mut enc = png::Encoder::new(&mut out, width, height);
         enc.set_color(png::ColorType::Rgb);
         enc.set_depth(png::BitDepth::Eight);
+        // per-row filter choice: the grid and anti-aliased lines compress about 3x better
+        enc.set_adaptive_filter(png::AdaptiveFilterType::Adaptive);
         let mut writer = enc.write_header().map_err(encode_err)?;
         writer.write_image_data(&rgb).map_err(encode_err)?;
         writer.finish().map_err(encode_err)?;

@@ -6,7 +6,7 @@ use plotters::coord::Shift;
 use plotters::element::DashedPathElement;
 use plotters::prelude::*;
 
-use crate::axes::{inv, ok, t};
+use crate::axes::{inv, log_ticks, ok, t};
 use crate::clip::{clipped_runs, Rect};
 use crate::colormap;
 use crate::format::{linear_tick_formatter, log_tick, typographic_minus};
@@ -101,12 +101,49 @@ where
     };
     let gap = lay.px(4.0);
     let tick_font = lay.tick_font;
-    let x_fmt = linear_tick_formatter(xr.0, xr.1);
-    for v in chart
+    // plotters puts log-axis ticks at powers of ten only: on a range shorter than a few
+    // decades that leaves one tick or none, so denser round values are added (with grid line
+    // and tick mark drawn here)
+    let x_keys = chart
         .as_coord_spec()
         .x_spec()
-        .key_points(BoldPoints(lay.x_ticks))
-    {
+        .key_points(BoldPoints(lay.x_ticks));
+    let y_keys = chart
+        .as_coord_spec()
+        .y_spec()
+        .key_points(BoldPoints(lay.y_ticks));
+    let extra = |keys: &[f64], log: bool, (lo, hi): (f64, f64)| -> Vec<f64> {
+        if !log || keys.len() >= 3 {
+            return Vec::new();
+        }
+        log_ticks(lo, hi, 3)
+            .into_iter()
+            .filter(|v| !keys.iter().any(|k| (k - v).abs() <= 1e-9 * v.abs()))
+            .collect()
+    };
+    let (x_extra, y_extra) = (extra(&x_keys, log_x, xr), extra(&y_keys, log_y, yr));
+    let grid = BLACK.mix(0.12);
+    let mark = BLACK.mix(0.8);
+    let tl = lay.tick_len as i32;
+    for &v in &x_extra {
+        let (x, _) = chart.backend_coord(&(v, yr.0));
+        root.draw(&PathElement::new(vec![(x, py.start), (x, py.end)], grid))
+            .map_err(err)?;
+        root.draw(&PathElement::new(vec![(x, py.end), (x, py.end + tl)], mark))
+            .map_err(err)?;
+    }
+    for &v in &y_extra {
+        let (_, y) = chart.backend_coord(&(xr.0, v));
+        root.draw(&PathElement::new(vec![(px.start, y), (px.end, y)], grid))
+            .map_err(err)?;
+        root.draw(&PathElement::new(
+            vec![(px.start - tl, y), (px.start, y)],
+            mark,
+        ))
+        .map_err(err)?;
+    }
+    let x_fmt = linear_tick_formatter(xr.0, xr.1);
+    for v in x_keys.into_iter().chain(x_extra) {
         let (x, _) = chart.backend_coord(&(v, yr.0));
         let s = if log_x { log_tick(&v) } else { x_fmt(&v) };
         let y = bx.bottom + lay.tick_len as i32 + gap;
@@ -120,11 +157,7 @@ where
         ));
     }
     let y_fmt = linear_tick_formatter(yr.0, yr.1);
-    for v in chart
-        .as_coord_spec()
-        .y_spec()
-        .key_points(BoldPoints(lay.y_ticks))
-    {
+    for v in y_keys.into_iter().chain(y_extra) {
         let (_, y) = chart.backend_coord(&(xr.0, v));
         let s = if log_y { log_tick(&v) } else { y_fmt(&v) };
         let x = bx.left - lay.tick_len as i32 - gap;

@@ -1,4 +1,4 @@
-//! Plain-data input of the study figures ([`crate::study_figures`]): numbers the statistics of a
+//! Plain-data input of the study figures ([`crate::study_figures()`]): numbers the statistics of a
 //! sweep produce, in the units named on each field, with no dependency on the crates that make
 //! them. Every collection may be empty and every optional value absent: a figure whose data are
 //! missing is not drawn, and its builder says why.
