@@ -339,3 +339,49 @@ fn trial_figures_render() {
     );
     fs::remove_dir_all(&dir).unwrap();
 }
+
+/// Relative luminance of an sRGB pixel.
+fn luminance(c: [u8; 3]) -> f64 {
+    let lin = |u: u8| {
+        let v = f64::from(u) / 255.0;
+        if v <= 0.040_45 {
+            v / 12.92
+        } else {
+            ((v + 0.055) / 1.055).powf(2.4)
+        }
+    };
+    0.2126 * lin(c[0]) + 0.7152 * lin(c[1]) + 0.0722 * lin(c[2])
+}
+
+#[test]
+fn map_cells_brighten_monotonically_with_their_value() {
+    let dir = scratch("map");
+    let xs: Vec<f64> = (0..10).map(f64::from).collect();
+    let values: Vec<f64> = xs.iter().map(|x| x / 9.0).collect();
+    let mut map = jamflow_report::CellMap::from_centres(&xs, &[1.0], values, "v");
+    map.range = Some((0.0, 1.0));
+    let fig = Figure {
+        map: Some(map),
+        ..Figure::new("map", "x", "y")
+    };
+    let img = render(&dir, "map.png", &fig, W, H);
+    // runs of one colour (cells are ~66 px wide) along the middle row of the plot
+    let mut runs: Vec<([u8; 3], u32)> = Vec::new();
+    for x in 0..W {
+        let c = img.px(x, H / 2);
+        match runs.last_mut() {
+            Some((rc, n)) if *rc == c => *n += 1,
+            _ => runs.push((c, 1)),
+        }
+    }
+    let cells: Vec<[u8; 3]> = runs
+        .into_iter()
+        .filter(|&(c, n)| n > 30 && c != [255, 255, 255])
+        .map(|(c, _)| c)
+        .collect();
+    assert_eq!(cells.len(), 10, "ten cells: {cells:?}");
+    assert!(
+        cells.windows(2).all(|w| luminance(w[1]) > luminance(w[0])),
+        "brighter with the value: {cells:?}"
+    );
+}
