@@ -76,25 +76,26 @@ impl StudyFigureData {
                 points.push(point(2.4, phi, ub, 10));
             }
         }
-        let zones = rs
+        let r_zones = rs.iter().map(|&r| (ZoneAxis::R, r, zone(r)));
+        let ub_zones = ubs
             .iter()
-            .map(|&r| {
-                let (t, c) = zone(r);
-                ZoneRow {
-                    axis: ZoneAxis::R,
-                    value: r,
-                    threshold: Some(Estimate {
-                        value: t,
-                        lo: t - 0.025,
-                        hi: t + 0.025,
-                    }),
-                    critical: (c <= 0.6).then_some(Estimate {
-                        value: c,
-                        lo: c - 0.025,
-                        hi: c + 0.025,
-                    }),
-                    source: String::new(),
-                }
+            .map(|&ub| (ZoneAxis::Ub, ub, zone(2.4 * (0.1 / ub).powf(0.1))));
+        let zones = r_zones
+            .chain(ub_zones)
+            .map(|(axis, value, (t, c))| ZoneRow {
+                axis,
+                value,
+                threshold: Some(Estimate {
+                    value: t,
+                    lo: t - 0.025,
+                    hi: t + 0.025,
+                }),
+                critical: (c <= 0.6).then_some(Estimate {
+                    value: c,
+                    lo: c - 0.025,
+                    hi: c + 0.025,
+                }),
+                source: String::new(),
             })
             .collect();
         let np_fits = [0.2, 0.4]

@@ -1,4 +1,5 @@
-//! The figures of the study (Sun et al., IJMF 2019, Figs 5–10, 13–15, 17, 19 and the silo of
+//! The figures of the study (Sun et al., IJMF 2019, Figs 5–10, 13–15, 17, 19, the zones per U_b
+//! beside Fig. 13, and the silo of
 //! Appendix B), built from [`StudyFigureData`].
 //!
 //! One builder per figure (panel), each returning a [`StudyFigure`] (id, caption, [`Figure`])
@@ -65,6 +66,7 @@ pub fn study_figures(d: &StudyFigureData) -> Vec<Built> {
         fig09b_rate_max_vs_x(d),
         fig10_tjam_vs_phi(d),
         fig13_pjam_vs_phi_by_ub(d),
+        fig13b_zones_vs_ub(d),
         fig14_rate_vs_phi_by_ub(d),
         fig15_rate_max_vs_ub(d),
         fig17_arch_vs_ub(d),
@@ -598,6 +600,29 @@ pub fn fig13_pjam_vs_phi_by_ub(d: &StudyFigureData) -> Built {
         trials_note(&pts)
     );
     built(id, caption, fig)
+}
+
+/// Companion of Fig. 13: φ_threshold and φ_critical against U_b with their intervals.
+pub fn fig13b_zones_vs_ub(d: &StudyFigureData) -> Built {
+    let id = "fig13b";
+    let series = zone_series(&d.zones, ZoneAxis::Ub, false);
+    if series.is_empty() {
+        return Err(not_drawn(id, "no φ_threshold / φ_critical rows per U_b"));
+    }
+    let fig = with_series(
+        Figure::new(
+            "Characteristic solid fractions vs bulk velocity",
+            UB_LABEL,
+            PHI_LABEL,
+        ),
+        series,
+    );
+    built(
+        id,
+        "φ_threshold and φ_critical against U_b (the U_b study); bars: their intervals."
+            .to_string(),
+        fig,
+    )
 }
 
 /// Paper Fig. 14: dn/dt against φ0 per U_b at the U_b study's R.

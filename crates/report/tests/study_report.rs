@@ -18,7 +18,7 @@ fn scratch(name: &str) -> PathBuf {
     d
 }
 
-const IDS: [&str; 16] = [
+const IDS: [&str; 17] = [
     "fig05",
     "fig06",
     "fig07a",
@@ -29,6 +29,7 @@ const IDS: [&str; 16] = [
     "fig09b",
     "fig10",
     "fig13",
+    "fig13b",
     "fig14",
     "fig15",
     "fig17",
@@ -171,7 +172,7 @@ fn map_cells_hold_their_points_and_lines_overlay() {
     // R = 2.4 is the 4th R, φ0 = 0.3 the 6th φ0
     assert_eq!(map.values[3 * 12 + 5], p.p_jam);
     let names: Vec<&str> = f.series.iter().map(|s| s.label.as_str()).collect();
-    assert_eq!(names, ["φ_threshold", "φ_critical"]);
+    assert_eq!(names, ["φ_threshold", "φ_critical"], "only the rows per R");
     assert!(f.series.iter().all(|s| s.x_err.is_some()), "bars along φ0");
 }
 
