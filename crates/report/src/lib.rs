@@ -8,10 +8,11 @@
 //!
 //! * [`figures`]: the trial figures of the orifice experiment (discharge curve, pressure drop,
 //!   pressure profile, arch with its fitted parabola).
-//! * [`study_figures`](mod@study_figures) (module; [`study_figures()`] runs them all): one builder per paper figure of the study (Sun et
-//!   al. 2019, Figs 5–10, 13–15, 17, 19, and the silo of Appendix B) from the plain-data
-//!   [`StudyFigureData`] ([`study_data`]); each returns a [`StudyFigure`] (id, caption, figure)
-//!   or [`NotDrawn`] with the reason.
+//! * [`study_figures`](mod@study_figures) (module; [`study_figures()`] runs them all): one
+//!   builder per paper figure of the study (Sun et al. 2019, Figs 5–10, 13–15, 17, 19, the
+//!   zones per U_b, the silo of Appendix B) from the plain-data [`StudyFigureData`]
+//!   ([`study_data`]); each returns a [`StudyFigure`] (id, caption, figure) or [`NotDrawn`]
+//!   with the reason.
 //! * [`write_report`] ([`report_page`]): every drawable study figure as `figures/<id>.png` and
 //!   `.svg`, a self-contained `report.html` (inline SVG, captions, CSV tables, notes, the figures
 //!   not drawn and why) and a `report.md`, all written atomically.

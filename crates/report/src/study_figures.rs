@@ -1,6 +1,5 @@
-//! The figures of the study (Sun et al., IJMF 2019, Figs 5–10, 13–15, 17, 19, the zones per U_b
-//! beside Fig. 13, and the silo of
-//! Appendix B), built from [`StudyFigureData`].
+//! The figures of the study (Sun et al., IJMF 2019, Figs 5–10, 13–15, 17, 19, the zones per
+//! U_b beside Fig. 13, and the silo of Appendix B), built from [`StudyFigureData`].
 //!
 //! One builder per figure (panel), each returning a [`StudyFigure`] (id, caption, [`Figure`])
 //! or [`NotDrawn`] saying which data were missing. [`study_figures`] runs them all in paper
