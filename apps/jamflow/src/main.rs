@@ -60,6 +60,18 @@ enum Cmd {
     },
     /// Parameter sweeps over trials: `sweep STUDY --out DIR`, `sweep merge DIR... --out DIR`.
     Sweep(sweep_cmd::SweepArgs),
+    /// A sweep folder's statistics, tables and the paper's figures (PNG + SVG) with report.html
+    /// and report.md.
+    Report {
+        /// The sweep folder (from `jamflow sweep STUDY --out DIR`).
+        dir: PathBuf,
+        /// Where to write (default DIR/report).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Print what was written as JSON.
+        #[arg(long)]
+        json: bool,
+    },
     /// Benchmarks: dem, cfd, coupled, trial.
     Bench {
         /// dem | cfd | coupled | trial
@@ -164,6 +176,7 @@ fn real_main() -> anyhow::Result<i32> {
             Ok(if ok { 0 } else { 1 })
         }
         Cmd::Sweep(a) => sweep_cmd::run(a),
+        Cmd::Report { dir, out, json } => report_cmd(&dir, out.as_deref(), json),
         Cmd::Bench {
             target,
             json,
@@ -198,4 +211,40 @@ fn real_main() -> anyhow::Result<i32> {
             other => anyhow::bail!("unknown benchmark '{other}' (known: dem, cfd, coupled, trial)"),
         },
     }
+}
+
+/// `jamflow report DIR`.
+fn report_cmd(
+    dir: &std::path::Path,
+    out: Option<&std::path::Path>,
+    json: bool,
+) -> anyhow::Result<i32> {
+    let r = jamflow_sim::study_report::report_dir(dir, out)?;
+    if json {
+        let v = serde_json::json!({
+            "study": r.analysis.study,
+            "out": r.out.display().to_string(),
+            "trials_recorded": r.analysis.trials_recorded,
+            "trials_expected": r.analysis.trials_expected,
+            "tables": r.tables.iter().map(|p| p.display().to_string()).collect::<Vec<_>>(),
+            "files": r.page.files.iter().map(|p| p.display().to_string()).collect::<Vec<_>>(),
+            "drawn": r.page.drawn,
+            "not_drawn": r.page.not_drawn.iter().map(|n| serde_json::json!({"id": n.id, "reason": n.reason})).collect::<Vec<_>>(),
+        });
+        println!("{}", serde_json::to_string_pretty(&v)?);
+    } else {
+        println!(
+            "report of study {} ({} of {} trials): {}",
+            r.analysis.study,
+            r.analysis.trials_recorded,
+            r.analysis.trials_expected,
+            r.out.join("report.html").display()
+        );
+        println!("  figures drawn: {}", r.page.drawn.join(", "));
+        for n in &r.page.not_drawn {
+            println!("  not drawn: {}: {}", n.id, n.reason);
+        }
+        println!("  tables: {}", r.out.join("tables").display());
+    }
+    Ok(0)
 }

@@ -103,3 +103,53 @@ fn validate_study_json_on_a_tiny_silo_folder() {
     assert!(String::from_utf8_lossy(&o.stderr).contains("sweep.json"));
     let _ = std::fs::remove_dir_all(&base);
 }
+
+#[test]
+fn report_cli_writes_figures_tables_and_a_self_contained_page() {
+    let base = std::env::temp_dir().join(format!("jamflow-report-cli-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&base);
+    let dir = base.join("silo");
+    write_folder(
+        &dir,
+        "silo-tiny",
+        &["r_ratio"],
+        &silo(&[3.0, 4.0, 4.5, 5.0, 5.5, 6.0]),
+        |_| true,
+    )
+    .unwrap();
+    let o = jamflow()
+        .arg("report")
+        .arg(&dir)
+        .arg("--json")
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: Value = serde_json::from_slice(&o.stdout).unwrap();
+    let drawn: Vec<&str> = v["drawn"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter_map(Value::as_str)
+        .collect();
+    assert!(drawn.iter().any(|d| d.starts_with("silo")), "{v}");
+    // the orifice figures cannot be drawn from a silo study and are listed with a reason
+    assert!(v["not_drawn"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .all(|n| !n["reason"].as_str().unwrap_or("").is_empty()));
+    let rep = dir.join("report");
+    let html = std::fs::read_to_string(rep.join("report.html")).unwrap();
+    assert!(!html.contains("src=\"http") && html.contains("<svg"));
+    assert!(rep.join("report.md").exists());
+    assert!(rep.join("tables/points.csv").exists());
+    for d in drawn {
+        assert!(rep.join(format!("figures/{d}.png")).exists());
+        assert!(rep.join(format!("figures/{d}.svg")).exists());
+    }
+    // not a sweep folder: a clear error, exit 2
+    let o = jamflow().arg("report").arg(&base).output().unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("sweep.json"));
+    let _ = std::fs::remove_dir_all(&base);
+}

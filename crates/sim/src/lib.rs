@@ -8,6 +8,7 @@ pub mod analysis;
 pub mod coupled;
 pub mod run;
 pub mod setup;
+pub mod study_report;
 pub mod sweep;
 pub mod trial;
 pub mod trial_plots;

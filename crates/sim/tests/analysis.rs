@@ -418,3 +418,86 @@ fn analyse_errors_name_the_missing_file() {
     assert!(e.contains("sweep.json"), "{e}");
     let _ = std::fs::remove_dir_all(&d);
 }
+
+/// `jamflow report`'s mapping: a synthetic Case 1 + Case 2 + silo set of folders gives the
+/// figures each study can draw, the tables, and a page that names the rest with reasons.
+#[test]
+fn report_of_synthetic_studies_draws_their_paper_figures_and_tables() {
+    use jamflow_sim::study_report::{figure_data, report_dir};
+    let d1 = scratch("report-case1");
+    write_folder(
+        &d1,
+        "case1-synth",
+        &["phi0", "r_ratio"],
+        &case1(&[2.0, 2.4, 2.8, 3.2]),
+        |_| true,
+    )
+    .unwrap();
+    let r = report_dir(&d1, None).unwrap();
+    for id in [
+        "fig05", "fig06", "fig07a", "fig07b", "fig08a", "fig08b", "fig10",
+    ] {
+        assert!(
+            r.page.drawn.iter().any(|d| d.starts_with(id)),
+            "{id} not drawn: {:?} / {:?}",
+            r.page.drawn,
+            r.page.not_drawn
+        );
+    }
+    // Case 2 figures cannot be drawn from a Case 1 study, and the page says why
+    assert!(r.page.not_drawn.iter().any(|n| n.id.starts_with("fig15")));
+    let html = std::fs::read_to_string(r.out.join("report.html")).unwrap();
+    assert!(html.contains("fig07a") && html.contains("<svg"));
+    for t in ["points.csv", "zones.csv"] {
+        assert!(r.out.join("tables").join(t).exists(), "{t}");
+    }
+    for f in &r.page.drawn {
+        assert!(r.out.join("figures").join(format!("{f}.png")).exists());
+        assert!(r.out.join("figures").join(format!("{f}.svg")).exists());
+    }
+    // the mapped data: one data-bracket and (where fitted) one logistic zone row per R
+    let a = analyse(&d1).unwrap();
+    let fd = figure_data(&a);
+    assert_eq!(fd.points.len(), 24);
+    assert!(
+        fd.zones
+            .iter()
+            .filter(|z| z.source.starts_with("data"))
+            .count()
+            == 4
+    );
+    assert!(fd.zones.iter().any(|z| z.source.starts_with("logistic")));
+    // N_p of a point is the censored mean of the analysis
+    let p = &a.points[0];
+    let q = fd
+        .points
+        .iter()
+        .find(|q| Some(q.r) == p.r_ratio && Some(q.phi0) == p.phi0)
+        .unwrap();
+    assert_eq!(q.n_p.map(|m| m.mean), p.n_p.mean);
+
+    let d2 = scratch("report-case2");
+    write_folder(&d2, "case2-synth", &["phi0", "ub"], &case2(), |_| true).unwrap();
+    let r2 = report_dir(&d2, None).unwrap();
+    for id in ["fig13", "fig14", "fig15", "fig17", "fig19"] {
+        assert!(
+            r2.page.drawn.iter().any(|d| d.starts_with(id)),
+            "{id} not drawn: {:?} / {:?}",
+            r2.page.drawn,
+            r2.page.not_drawn
+        );
+    }
+    let d3 = scratch("report-silo");
+    write_folder(&d3, "silo-synth", &["r_ratio"], &silo(), |_| true).unwrap();
+    let out3 = d3.join("elsewhere");
+    let r3 = report_dir(&d3, Some(&out3)).unwrap();
+    assert!(r3.page.drawn.iter().any(|d| d.starts_with("silo")));
+    assert!(out3.join("report.md").exists());
+    let fd3 = figure_data(&r3.analysis);
+    assert_eq!(fd3.silo_bracket, Some((4.5, 5.5)));
+    if std::env::var_os("JAMFLOW_KEEP_TEST_OUTPUT").is_none() {
+        for d in [d1, d2, d3] {
+            let _ = std::fs::remove_dir_all(d);
+        }
+    }
+}
