@@ -21,6 +21,11 @@ pub fn run(
     let text = std::fs::read_to_string(case_path)
         .with_context(|| format!("{}: cannot read case file", case_path.display()))?;
     let file = case_path.display().to_string();
+    if jamflow_io::is_silo(&text) {
+        return crate::silo_cmd::run(
+            case_path, &text, out, restart, threads, stop_at, quiet, check,
+        );
+    }
     if jamflow_io::is_trial(&text) {
         return trial(
             case_path, &text, &file, out, restart, threads, stop_at, quiet, check,

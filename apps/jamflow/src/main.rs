@@ -3,6 +3,7 @@
 mod cfd_cmd;
 mod coupled_cmd;
 mod dem_cmd;
+mod silo_cmd;
 mod sweep_cmd;
 
 use std::path::PathBuf;

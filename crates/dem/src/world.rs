@@ -20,6 +20,8 @@ use crate::neighbor::{self, BoxDims, BuildInput, NeighborList};
 use crate::particles::{Particles, State};
 use crate::walls::PlaneWall;
 
+mod remove;
+
 /// Numerical and geometric parameters of a DEM world.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct DemParams {
@@ -410,6 +412,12 @@ impl<M: ContactModel> DemWorld<M> {
     /// Wrap periodic coordinates, optionally reorder spatially, rebuild the list and carry the
     /// tangential history over.
     pub fn rebuild(&mut self) {
+        self.rebuild_mapped(None);
+    }
+
+    /// [`Self::rebuild`] after the particle arrays were compacted or reordered outside a build:
+    /// `prior[i_new]` is the index particle `i_new` had in the current neighbour list.
+    fn rebuild_mapped(&mut self, prior: Option<Vec<u32>>) {
         let bx = self.params.bx;
         let p = &mut self.state.p;
         for i in 0..p.len() {
@@ -430,7 +438,7 @@ impl<M: ContactModel> DemWorld<M> {
                 }
             }
         }
-        let mut perm: Option<Vec<u32>> = None;
+        let mut perm: Option<Vec<u32>> = prior;
         if self.params.sort_every > 0 && self.state.rebuilds.is_multiple_of(self.params.sort_every)
         {
             let pm = spatial_order(
@@ -447,7 +455,10 @@ impl<M: ContactModel> DemWorld<M> {
                     .iter()
                     .flat_map(|&o| old[o as usize * nw..(o as usize + 1) * nw].iter().copied())
                     .collect();
-                perm = Some(pm);
+                perm = Some(match perm {
+                    Some(pr) => pm.iter().map(|&o| pr[o as usize]).collect(),
+                    None => pm,
+                });
             }
         }
         let immobile: Vec<bool> = p.state.iter().map(|s| !s.is_moving()).collect();

@@ -9,6 +9,7 @@
 
 mod cutcell;
 pub mod lining;
+pub mod silo;
 mod solid;
 
 pub use cutcell::{CutCells, CutGrid};

@@ -6,8 +6,10 @@
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod case;
+pub mod silo;
 pub mod trial;
 pub mod vtk;
 
 pub use case::{load_case, parse_case, Case, CaseError};
+pub use silo::{is_silo, parse_silo, SiloCase};
 pub use trial::{is_trial, parse_trial, TrialCase};

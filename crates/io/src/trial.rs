@@ -246,7 +246,7 @@ pub fn is_trial(text: &str) -> bool {
     text.lines().any(|l| l.trim() == "[trial]")
 }
 
-fn invalid(file: &str, text: &str, key: &str, reason: String) -> CaseError {
+pub(crate) fn invalid(file: &str, text: &str, key: &str, reason: String) -> CaseError {
     let (table, k) = key.rsplit_once('.').unwrap_or(("", key));
     let mut current = String::new();
     let mut line = None;

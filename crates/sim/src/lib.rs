@@ -7,6 +7,8 @@
 pub mod coupled;
 pub mod run;
 pub mod setup;
+pub mod silo;
+pub mod silo_fill;
 pub mod sweep;
 pub mod trial;
 pub mod trial_plots;

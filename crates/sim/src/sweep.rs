@@ -1,4 +1,4 @@
-//! Parameter sweeps over orifice trials (`jamflow sweep`): study files, the deterministic trial
+//! Parameter sweeps over orifice or silo trials (`jamflow sweep`): study files, the deterministic trial
 //! list, a resumable parallel runner whose results survive `kill -9` at any moment, shards for
 //! clusters, merging shard outputs, a Slurm job-array script, and the `validate sweep` checks.
 //!
@@ -19,7 +19,7 @@ pub mod table;
 pub mod validate;
 
 pub use engine::{run_sweep, SweepOptions, SweepReport};
-pub use study::{parse_shard, Axis, Keep, Shard, Study, Trial};
+pub use study::{parse_shard, Axis, CaseKind, Keep, Shard, Study, Trial};
 pub use table::{compare_results, merge, Manifest, MergeReport, TrialRecord};
 
 /// The bundled smoke study (`studies/smoke.toml`), embedded so that `validate sweep` runs from
@@ -27,3 +27,5 @@ pub use table::{compare_results, merge, Manifest, MergeReport, TrialRecord};
 pub const SMOKE_STUDY: &str = include_str!("../../../studies/smoke.toml");
 /// The base case of the smoke study (`cases/orifice_default.toml`).
 pub const SMOKE_BASE: &str = include_str!("../../../cases/orifice_default.toml");
+/// The bundled silo case (`cases/silo.toml`), the base of the silo studies.
+pub const SILO_BASE: &str = include_str!("../../../cases/silo.toml");

@@ -13,12 +13,13 @@ use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use jamflow_core::atomic_write;
 use serde::Serialize;
 
-use super::study::{Keep, Shard, Study, Trial};
+use super::study::{CaseKind, Keep, Shard, Study, Trial};
 use super::table::{
     check_records, read_records, record_path, summary_values, write_results, Manifest, TrialRecord,
     FORMAT, SUMMARY_COLUMNS,
 };
 use crate::run::RunOptions;
+use crate::silo::run_silo;
 use crate::trial::run_trial;
 
 /// Options of `jamflow sweep STUDY`.
@@ -190,7 +191,6 @@ pub fn run_one(study: &Study, t: &Trial, out: &Path) -> Result<TrialRecord> {
     std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
     let case_path = dir.join("case.toml");
     atomic_write(&case_path, t.case_text.as_bytes())?;
-    let tc = t.case()?;
     let opts = RunOptions {
         out: Some(dir.clone()),
         restart: None,
@@ -200,10 +200,14 @@ pub fn run_one(study: &Study, t: &Trial, out: &Path) -> Result<TrialRecord> {
     };
     let t0 = Instant::now();
     // an unstable run returns Ok (status "failed" in its summary) and is recorded as such
-    std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-        run_trial(&tc, &case_path, &t.case_text, &opts)
-    }))
-    .map_err(|p| anyhow!("trial panicked: {}", panic_text(p.as_ref())))??;
+    let run = || -> Result<crate::run::RunOutcome> {
+        match t.kind {
+            CaseKind::Orifice => run_trial(&t.case()?, &case_path, &t.case_text, &opts),
+            CaseKind::Silo => run_silo(&t.silo_case()?, &case_path, &t.case_text, &opts),
+        }
+    };
+    std::panic::catch_unwind(std::panic::AssertUnwindSafe(run))
+        .map_err(|p| anyhow!("trial panicked: {}", panic_text(p.as_ref())))??;
     let sp = dir.join("summary.json");
     let summary: serde_json::Value = serde_json::from_str(
         &std::fs::read_to_string(&sp).with_context(|| format!("cannot read {}", sp.display()))?,
@@ -238,6 +242,9 @@ pub fn run_one(study: &Study, t: &Trial, out: &Path) -> Result<TrialRecord> {
 /// to start the longest trials first so that the cores stay busy to the end. Only the order in
 /// which trials run depends on it, never a result or the table's order.
 pub fn estimated_cost(t: &Trial) -> f64 {
+    if t.kind == CaseKind::Silo {
+        return silo_cost(t);
+    }
     let Ok(tc) = t.case() else { return 0.0 };
     let tr = &tc.trial;
     let d = tr.diameter();
@@ -246,6 +253,21 @@ pub fn estimated_cost(t: &Trial) -> f64 {
     let sim = tr.t_obs() + tr.jam.quiet_window * tr.t_journey();
     let dt = (tr.rho_s * d * d * d / tc.contact.kn.max(1e-30)).sqrt();
     let c = n * sim / dt;
+    if c.is_finite() {
+        c
+    } else {
+        0.0
+    }
+}
+
+/// The silo analogue of [`estimated_cost`]: the inventory over the longest trial time
+/// (settling + discharge + one quiet window), larger holes first among equal inventories.
+fn silo_cost(t: &Trial) -> f64 {
+    let Ok(sc) = t.silo_case() else { return 0.0 };
+    let s = &sc.silo;
+    let sim = s.settle_max_time + s.max_discharge_time + s.quiet_window;
+    let dt = (s.rho_s * s.d * s.d * s.d / sc.contact.kn.max(1e-30)).sqrt();
+    let c = s.inventory as f64 * sim / dt * s.r_ratio;
     if c.is_finite() {
         c
     } else {

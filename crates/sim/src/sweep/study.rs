@@ -25,7 +25,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{anyhow, bail, Context, Result};
 use jamflow_io::trial::StopRule;
-use jamflow_io::{parse_trial, TrialCase};
+use jamflow_io::{parse_silo, parse_trial, SiloCase, TrialCase};
 use serde::{Deserialize, Serialize};
 use toml::Value;
 
@@ -34,6 +34,52 @@ use crate::run::case_hash;
 /// The top-level sections of a trial case; an axis or `[set]` name that does not start with one
 /// of them is a `[trial]` key.
 pub const SECTIONS: [&str; 5] = ["run", "trial", "contact", "coupling", "output"];
+
+/// The top-level sections of a silo case; bare names are `[silo]` keys.
+pub const SILO_SECTIONS: [&str; 4] = ["run", "silo", "contact", "output"];
+
+/// What a study's base case (and so every trial) is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum CaseKind {
+    /// An orifice trial (`[trial]`, SPEC §4).
+    Orifice,
+    /// A gravity-silo trial (`[silo]`, SPEC §5).
+    Silo,
+}
+
+impl CaseKind {
+    /// The kind of a case text, if it is a trial of either kind.
+    pub fn of(text: &str) -> Option<CaseKind> {
+        if jamflow_io::is_silo(text) {
+            Some(CaseKind::Silo)
+        } else if jamflow_io::is_trial(text) {
+            Some(CaseKind::Orifice)
+        } else {
+            None
+        }
+    }
+    /// The section of bare key names and of the seed.
+    pub fn section(self) -> &'static str {
+        match self {
+            CaseKind::Orifice => "trial",
+            CaseKind::Silo => "silo",
+        }
+    }
+    fn sections(self) -> &'static [&'static str] {
+        match self {
+            CaseKind::Orifice => &SECTIONS,
+            CaseKind::Silo => &SILO_SECTIONS,
+        }
+    }
+    /// Parse and check a case text of this kind.
+    pub fn check(self, text: &str, file: &str) -> Result<(), jamflow_io::CaseError> {
+        match self {
+            CaseKind::Orifice => parse_trial(text, file).map(|_| ()),
+            CaseKind::Silo => parse_silo(text, file).map(|_| ()),
+        }
+    }
+}
 
 /// Most trials one study may declare.
 pub const MAX_TRIALS: usize = 1_000_000;
@@ -104,12 +150,19 @@ pub struct Trial {
     pub case_text: String,
     /// [`case_hash`] of `case_text`.
     pub case_hash: String,
+    /// Orifice or silo trial.
+    pub kind: CaseKind,
 }
 
 impl Trial {
     /// The trial case (parses `case_text`, which was checked when the study was loaded).
     pub fn case(&self) -> Result<TrialCase> {
         parse_trial(&self.case_text, &format!("trial {}", self.key)).map_err(|e| anyhow!("{e}"))
+    }
+
+    /// The silo case of a silo study's trial.
+    pub fn silo_case(&self) -> Result<SiloCase> {
+        parse_silo(&self.case_text, &format!("trial {}", self.key)).map_err(|e| anyhow!("{e}"))
     }
 }
 
@@ -125,6 +178,8 @@ pub struct Study {
     /// The base case (resolved against the study file's folder) and its text.
     pub base: PathBuf,
     pub base_text: String,
+    /// Orifice or silo trials (from the base case's table).
+    pub kind: CaseKind,
     pub keep: Keep,
     /// Axes in sorted order of their names; the first varies slowest.
     pub axes: Vec<Axis>,
@@ -181,17 +236,19 @@ fn invalid(file: &str, key: &str, reason: impl std::fmt::Display) -> anyhow::Err
 }
 
 /// The path in the case tree of an axis or `[set]` name.
-fn resolve(name: &str) -> Vec<String> {
+fn resolve(kind: CaseKind, name: &str) -> Vec<String> {
     let parts: Vec<String> = name.split('.').map(|s| s.trim().to_string()).collect();
-    if SECTIONS.contains(&parts[0].as_str()) {
+    if kind.sections().contains(&parts[0].as_str()) {
         parts
     } else {
-        std::iter::once("trial".to_string()).chain(parts).collect()
+        std::iter::once(kind.section().to_string())
+            .chain(parts)
+            .collect()
     }
 }
 
-fn display_name(path: &[String]) -> String {
-    if path[0] == "trial" {
+fn display_name(kind: CaseKind, path: &[String]) -> String {
+    if path[0] == kind.section() {
         path[1..].join(".")
     } else {
         path.join(".")
@@ -519,14 +576,29 @@ impl Study {
             )
         })?;
         let bf = base.display().to_string();
-        if !jamflow_io::is_trial(&base_text) {
+        let Some(kind) = CaseKind::of(&base_text) else {
             return Err(invalid(
                 &f,
                 "study.base",
-                format!("{bf} is not a trial case (it has no [trial] table)"),
+                format!("{bf} is not a trial case (it has no [trial] or [silo] table)"),
             ));
+        };
+        kind.check(&base_text, &bf).map_err(|e| anyhow!("{e}"))?;
+        if kind == CaseKind::Silo {
+            for (k, given) in [
+                ("study.stop", s.stop.is_some()),
+                ("study.observation", s.observation.is_some()),
+            ] {
+                if given {
+                    return Err(invalid(
+                        &f,
+                        k,
+                        "orifice trials only; a silo trial stops by its own jam rule (set \
+                         silo.max_discharge_time or silo.quiet_window instead)",
+                    ));
+                }
+            }
         }
-        parse_trial(&base_text, &bf).map_err(|e| anyhow!("{e}"))?;
         let mut tree: toml::Table =
             toml::from_str(&base_text).map_err(|e| anyhow!("{bf}: {}", parse_error_text(&e)))?;
 
@@ -535,16 +607,16 @@ impl Study {
         flatten_set("", &sf.set, &mut fixed);
         let mut fixed: Vec<(String, Vec<String>, Value)> = fixed
             .into_iter()
-            .map(|(n, v)| (format!("set.{n}"), resolve(&n), v))
+            .map(|(n, v)| (format!("set.{n}"), resolve(kind, &n), v))
             .collect();
         if let Some(stop) = s.stop {
             let v = Value::try_from(stop).map_err(|e| anyhow!("{e}"))?;
-            fixed.push(("study.stop".into(), resolve("stop"), v));
+            fixed.push(("study.stop".into(), resolve(kind, "stop"), v));
         }
         if let Some(o) = s.observation {
             fixed.push((
                 "study.observation".into(),
-                resolve("observation"),
+                resolve(kind, "observation"),
                 Value::Float(o),
             ));
         }
@@ -553,9 +625,9 @@ impl Study {
         let mut axes: Vec<Axis> = raw_axes
             .into_iter()
             .map(|(n, values)| {
-                let path = resolve(&n);
+                let path = resolve(kind, &n);
                 Axis {
-                    name: display_name(&path),
+                    name: display_name(kind, &path),
                     path,
                     values,
                 }
@@ -564,7 +636,7 @@ impl Study {
         axes.sort_by(|a, b| a.name.cmp(&b.name));
         // no key set twice, no seed axis
         let mut owner: BTreeMap<Vec<String>, String> = BTreeMap::new();
-        let reserved = |p: &[String]| p == ["trial", "seed"] || p == ["run", "seed"];
+        let reserved = |p: &[String]| p == [kind.section(), "seed"] || p == ["run", "seed"];
         for (label, path) in fixed.iter().map(|(l, p, _)| (l.clone(), p.clone())).chain(
             axes.iter()
                 .map(|a| (format!("axes.{}", a.name), a.path.clone())),
@@ -573,7 +645,10 @@ impl Study {
                 return Err(invalid(
                     &f,
                     &label,
-                    "the seed is set by [study] seeds (each trial's trial.seed)",
+                    format!(
+                        "the seed is set by [study] seeds (each trial's {}.seed)",
+                        kind.section()
+                    ),
                 ));
             }
             if path == ["run", "name"] || path == ["run", "threads"] {
@@ -621,12 +696,13 @@ impl Study {
             let mut t = tree.clone();
             apply(&mut t, path, v.clone()).map_err(|e| invalid(&f, label, e))?;
             let txt = toml::to_string(&t).map_err(|e| anyhow!("{e}"))?;
-            match parse_trial(&txt, &f) {
+            match kind.check(&txt, &f) {
                 Err(jamflow_io::CaseError::Parse { reason, .. }) => Err(invalid(
                     &f,
                     label,
                     format!(
-                        "not a valid trial-case key or value ({}): {}",
+                        "not a valid {}-case key or value ({}): {}",
+                        kind.section(),
                         path.join("."),
                         reason.lines().last().unwrap_or("").trim()
                     ),
@@ -680,7 +756,7 @@ impl Study {
                 let mut t = pt.clone();
                 apply(
                     &mut t,
-                    &["trial".into(), "seed".into()],
+                    &[kind.section().into(), "seed".into()],
                     Value::Integer(seed as i64),
                 )
                 .map_err(|e| anyhow!("{f}: {e}"))?;
@@ -694,7 +770,7 @@ impl Study {
                 apply(&mut t, &["run".into(), "threads".into()], Value::Integer(1))
                     .map_err(|e| anyhow!("{f}: {e}"))?;
                 let case_text = toml::to_string(&t).map_err(|e| anyhow!("{f}: {e}"))?;
-                parse_trial(&case_text, &format!("{f} (trial {key})"))
+                kind.check(&case_text, &format!("{f} (trial {key})"))
                     .map_err(|e| anyhow!("{e}"))?;
                 let case_hash = case_hash(&case_text);
                 trials.push(Trial {
@@ -705,6 +781,7 @@ impl Study {
                     seed,
                     case_text,
                     case_hash,
+                    kind,
                 });
             }
         }
@@ -721,6 +798,7 @@ impl Study {
             base,
             base_text,
             keep: s.keep,
+            kind,
             axes,
             seeds,
             trials,
@@ -917,5 +995,42 @@ jam.quiet_window = 0.1
         assert!(
             parse_shard("0/3").is_err() && parse_shard("4/3").is_err() && parse_shard("3").is_err()
         );
+    }
+
+    #[test]
+    fn sweep_silo_study_axes_name_silo_keys_and_seed_the_fill() {
+        let d = base_dir("silo");
+        std::fs::write(d.join("silo.toml"), crate::sweep::SILO_BASE).unwrap();
+        let head = "[study]\nname = \"s\"\nbase = \"silo.toml\"\nseeds = 2\n";
+        let s = Study::parse(
+            &format!("{head}[axes]\nr_ratio = [3.0, 6.0]\n[set]\ninventory = 400\n"),
+            &d.join("study.toml"),
+        )
+        .unwrap();
+        assert_eq!(s.kind, CaseKind::Silo);
+        assert_eq!(s.axes[0].path, ["silo", "r_ratio"]);
+        assert_eq!(s.trials.len(), 4);
+        assert_eq!(s.trials[3].key, "r_ratio=6;seed=2");
+        let sc = s.trials[3].silo_case().unwrap();
+        assert_eq!(
+            (sc.silo.r_ratio, sc.silo.inventory, sc.silo.seed),
+            (6.0, 400, Some(2))
+        );
+        assert_eq!(sc.run.threads, 1);
+        assert!(
+            s.trials[3].case().is_err(),
+            "a silo trial is not an orifice trial"
+        );
+        for (extra, want) in [
+            ("stop = \"at_jam\"\n", "study.stop"),
+            ("observation = 1.0\n", "study.observation"),
+            ("[axes]\nphi0 = [0.1]\n", "not a valid silo-case key"),
+            ("[axes]\nseed = [1]\n", "silo.seed"),
+        ] {
+            let e = Study::parse(&format!("{head}{extra}"), &d.join("study.toml"))
+                .unwrap_err()
+                .to_string();
+            assert!(e.contains(want), "{want:?} not in: {e}");
+        }
     }
 }

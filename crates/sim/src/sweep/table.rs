@@ -32,7 +32,7 @@ pub const FORMAT: u32 = 1;
 /// JSON pointer into the trial's `summary.json` it comes from. Empty cell = null / absent.
 /// `result_hash` is the hash of the whole `summary.json` less [`VOLATILE_SUMMARY_KEYS`], so
 /// equal rows mean equal trial results, not only equal table columns.
-pub const SUMMARY_COLUMNS: [(&str, &str); 26] = [
+pub const SUMMARY_COLUMNS: [(&str, &str); 28] = [
     ("status", "/status"),
     ("stop_reason", "/stop_reason"),
     ("jammed", "/jammed"),
@@ -59,6 +59,8 @@ pub const SUMMARY_COLUMNS: [(&str, &str); 26] = [
     ("result_hash", "#result_hash"),
     ("case_hash", "/case_hash"),
     ("jamflow_version", "/jamflow_version"),
+    ("silo_diameter_m", "/silo/diameter_m"),
+    ("silo_inventory", "/silo/inventory"),
 ];
 
 /// The one column that differs between runs of the same trial; it is the last column of
@@ -578,6 +580,11 @@ mod tests {
         assert_eq!(v[14], "-199.38081217782732");
         assert_eq!(v[22], "3");
         assert_eq!(v.len(), SUMMARY_COLUMNS.len());
+        assert_eq!(v[26], "", "an orifice trial has no silo");
+        let silo: Value =
+            serde_json::from_str(r#"{"silo":{"diameter_m":0.045,"inventory":3000}}"#).unwrap();
+        let w = summary_values(&silo);
+        assert_eq!((w[26].as_str(), w[27].as_str()), ("0.045", "3000"));
         let mut t = s.clone();
         t["wall_clock_s"] = serde_json::json!(12.5);
         t["case_file"] = serde_json::json!("elsewhere/case.toml");
