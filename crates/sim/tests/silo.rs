@@ -136,3 +136,30 @@ fn silo_rerun_is_bit_identical() {
     let frame = |d: &Path| std::fs::read(d.join("frames/particles_000002.vtp")).unwrap();
     assert_eq!(frame(&a), frame(&b));
 }
+
+#[test]
+fn silo_unstable_run_stops_with_a_diagnostic_and_failed_status() {
+    // a contact 10^5 times too soft: the beads landing on the plate overlap > 10 % of d
+    let text = tiny(2.0, 0.008).replace("[contact]\n", "[contact]\nkn = 0.05\nkt = 0.0143\n");
+    let d = scratch("unstable");
+    let sc = parse_silo(&text, "soft.toml").unwrap();
+    let opts = RunOptions {
+        out: Some(d.clone()),
+        quiet: true,
+        threads: Some(1),
+        ..Default::default()
+    };
+    let o = run_silo(&sc, Path::new("soft.toml"), &text, &opts).unwrap();
+    assert_eq!(o.status, "failed");
+    let e = o.error.unwrap();
+    assert!(e.contains("overlap"), "{e}");
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(s["status"], "failed");
+    assert_eq!(s["stop_reason"], "unstable");
+    assert_eq!(
+        (s["jammed"].clone(), s["censored"].clone()),
+        (false.into(), false.into())
+    );
+    assert!(d.join("particles.pvd").exists());
+}
