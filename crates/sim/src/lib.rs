@@ -8,6 +8,8 @@ pub mod analysis;
 pub mod coupled;
 pub mod run;
 pub mod setup;
+pub mod silo;
+pub mod silo_fill;
 pub mod study_report;
 pub mod sweep;
 pub mod trial;

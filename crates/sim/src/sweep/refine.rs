@@ -232,7 +232,7 @@ fn plan_round(
     let add = |vals: &[Value], seed: u64, new: &mut Vec<Trial>| -> Result<()> {
         let index = s.trials.len() + new.len();
         new.push(build_trial(
-            &f, &s.name, &s.axes, &s.tree, vals, seed, index, round,
+            s.kind, &f, &s.name, &s.axes, &s.tree, vals, seed, index, round,
         )?);
         Ok(())
     };
