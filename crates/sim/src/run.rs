@@ -69,6 +69,31 @@ pub struct RunOutcome {
     pub error: Option<String>,
 }
 
+/// Write a run's `summary.json` into `out` atomically and return its outcome (status "failed"
+/// when the summary says so, "completed" otherwise; `error` from the summary).
+pub(crate) fn finish_with_summary(
+    out: PathBuf,
+    summary: &serde_json::Value,
+    steps: u64,
+    time: f64,
+) -> anyhow::Result<RunOutcome> {
+    jamflow_core::atomic_write(
+        &out.join("summary.json"),
+        serde_json::to_string_pretty(summary)?.as_bytes(),
+    )?;
+    Ok(RunOutcome {
+        status: if summary["status"] == "failed" {
+            "failed".into()
+        } else {
+            "completed".into()
+        },
+        out_dir: out,
+        steps,
+        time,
+        error: summary["error"].as_str().map(String::from),
+    })
+}
+
 /// The run's progress bar on stderr (hidden with `quiet`; indicatif hides it when stderr is not
 /// a terminal).
 pub(crate) fn progress_bar(quiet: bool, len: u64, template: &str) -> ProgressBar {

@@ -454,21 +454,7 @@ fn run_generic<M: ContactModel + Copy>(
         "particle_steps_per_s": (s.inventory as f64 * w.state.step as f64) / elapsed.max(1e-9),
         "threads": w.threads(),
     });
-    atomic_write(
-        &out.join("summary.json"),
-        serde_json::to_string_pretty(&summary)?.as_bytes(),
-    )?;
-    Ok(RunOutcome {
-        status: if summary["status"] == "failed" {
-            "failed".into()
-        } else {
-            "completed".into()
-        },
-        out_dir: out,
-        steps: w.state.step,
-        time: time_end,
-        error: summary["error"].as_str().map(String::from),
-    })
+    crate::run::finish_with_summary(out, &summary, w.state.step, time_end)
 }
 
 /// Height of the settled bed: the 95th percentile of the bead tops (m above the base plane).

@@ -750,21 +750,7 @@ fn run_generic<M: ContactModel + Potential + Copy>(
         "figures": figs,
         "threads": sys.dem.threads(),
     });
-    atomic_write(
-        &out.join("summary.json"),
-        serde_json::to_string_pretty(&summary)?.as_bytes(),
-    )?;
-    Ok(RunOutcome {
-        status: if summary["status"] == "failed" {
-            "failed".into()
-        } else {
-            "completed".into()
-        },
-        out_dir: out,
-        steps: sys.step,
-        time: time_end,
-        error: summary["error"].as_str().map(String::from),
-    })
+    crate::run::finish_with_summary(out, &summary, sys.step, time_end)
 }
 
 /// The packed column (SPEC §4 [D]: φ_s ≥ 0.40 upstream of the orifice) of plane profiles.
