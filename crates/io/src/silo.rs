@@ -173,21 +173,22 @@ pub fn parse_silo(text: &str, file: &str) -> Result<SiloCase, CaseError> {
             format!("must be in 10–100 (got {})", c.run.collision_steps),
         );
     }
-    for (k, v) in [
-        ("r_ratio", s.r_ratio),
-        ("d", s.d),
-        ("rho_s", s.rho_s),
-        ("diameter_factor", s.diameter_factor),
-        ("quiet_window", s.quiet_window),
-        ("removal_depth", s.removal_depth),
-        ("max_discharge_time", s.max_discharge_time),
-        ("check_interval", s.check_interval),
-        ("settle_speed", s.settle_speed),
-        ("settle_max_time", s.settle_max_time),
-    ] {
-        if !(v > 0.0 && v.is_finite()) {
-            return bad(&format!("silo.{k}"), format!("must be positive (got {v})"));
-        }
+    if let Some((k, why)) = crate::trial::first_not_positive(
+        "silo",
+        &[
+            ("r_ratio", s.r_ratio),
+            ("d", s.d),
+            ("rho_s", s.rho_s),
+            ("diameter_factor", s.diameter_factor),
+            ("quiet_window", s.quiet_window),
+            ("removal_depth", s.removal_depth),
+            ("max_discharge_time", s.max_discharge_time),
+            ("check_interval", s.check_interval),
+            ("settle_speed", s.settle_speed),
+            ("settle_max_time", s.settle_max_time),
+        ],
+    ) {
+        return bad(&k, why);
     }
     if !(s.gravity > 0.0 && s.gravity.is_finite()) {
         return bad(

@@ -246,6 +246,23 @@ pub fn is_trial(text: &str) -> bool {
     text.lines().any(|l| l.trim() == "[trial]")
 }
 
+/// The first of `values` (key, value) that is not a positive finite number, as the dotted key
+/// `section.key` and the reason; None when all are.
+pub(crate) fn first_not_positive(
+    section: &str,
+    values: &[(&str, f64)],
+) -> Option<(String, String)> {
+    values
+        .iter()
+        .find(|(_, v)| !(*v > 0.0 && v.is_finite()))
+        .map(|(k, v)| {
+            (
+                format!("{section}.{k}"),
+                format!("must be positive (got {v})"),
+            )
+        })
+}
+
 pub(crate) fn invalid(file: &str, text: &str, key: &str, reason: String) -> CaseError {
     let (table, k) = key.rsplit_once('.').unwrap_or(("", key));
     let mut current = String::new();
@@ -320,19 +337,20 @@ pub fn parse_trial(text: &str, file: &str) -> Result<TrialCase, CaseError> {
         }
         _ => {}
     }
-    for (k, v) in [
-        ("rho_s", t.rho_s),
-        ("rho_f", t.rho_f),
-        ("duct_length", t.duct_length),
-        ("duct_width", t.duct_width),
-        ("pipe_diameter", t.pipe_diameter),
-        ("pipe_length", t.pipe_length),
-        ("lining_diameter", t.lining_diameter),
-        ("observation", t.observation),
-    ] {
-        if !(v > 0.0 && v.is_finite()) {
-            return bad(&format!("trial.{k}"), format!("must be positive (got {v})"));
-        }
+    if let Some((k, why)) = first_not_positive(
+        "trial",
+        &[
+            ("rho_s", t.rho_s),
+            ("rho_f", t.rho_f),
+            ("duct_length", t.duct_length),
+            ("duct_width", t.duct_width),
+            ("pipe_diameter", t.pipe_diameter),
+            ("pipe_length", t.pipe_length),
+            ("lining_diameter", t.lining_diameter),
+            ("observation", t.observation),
+        ],
+    ) {
+        return bad(&k, why);
     }
     if !(t.nu > 0.0) {
         return bad("trial.nu", format!("must be positive (got {})", t.nu));
