@@ -431,13 +431,8 @@ impl Checker<'_> {
         if let TimeStep::Value(dt) = c.run.dt {
             self.positive("run", None, "dt", dt)?;
         }
-        if !(10..=100).contains(&c.run.collision_steps) {
-            return Err(self.err(
-                "run",
-                None,
-                "collision_steps",
-                format!("must be in 10–100 (got {})", c.run.collision_steps),
-            ));
+        if let Some(why) = collision_steps_error(c.run.collision_steps) {
+            return Err(self.err("run", None, "collision_steps", why));
         }
         // domain
         for a in 0..3 {
@@ -819,6 +814,12 @@ impl Case {
             .clone()
             .unwrap_or_else(|| PathBuf::from("out").join(&self.run.name))
     }
+}
+
+/// The SPEC §1 range of `run.collision_steps` (N_c, Δt ≤ t_0/N_c): the reason when `n` is
+/// outside 10–100. One rule for DEM, trial and silo cases.
+pub(crate) fn collision_steps_error(n: u32) -> Option<String> {
+    (!(10..=100).contains(&n)).then(|| format!("must be in 10–100 (got {n})"))
 }
 
 #[cfg(test)]

@@ -167,11 +167,8 @@ pub fn parse_silo(text: &str, file: &str) -> Result<SiloCase, CaseError> {
             "must be ≥ 0 (0 = settle_max_time + max_discharge_time + quiet_window)".into(),
         );
     }
-    if !(10..=100).contains(&c.run.collision_steps) {
-        return bad(
-            "run.collision_steps",
-            format!("must be in 10–100 (got {})", c.run.collision_steps),
-        );
+    if let Some(why) = crate::case::collision_steps_error(c.run.collision_steps) {
+        return bad("run.collision_steps", why);
     }
     if let Some((k, why)) = crate::trial::first_not_positive(
         "silo",

@@ -307,11 +307,8 @@ pub fn parse_trial(text: &str, file: &str) -> Result<TrialCase, CaseError> {
             "must be ≥ 0 (0 = the observation time)".into(),
         );
     }
-    if !(10..=100).contains(&c.run.collision_steps) {
-        return bad(
-            "run.collision_steps",
-            format!("must be in 10–100 (got {})", c.run.collision_steps),
-        );
+    if let Some(why) = crate::case::collision_steps_error(c.run.collision_steps) {
+        return bad("run.collision_steps", why);
     }
     if !(t.ub > 0.0 && t.ub.is_finite()) {
         return bad(

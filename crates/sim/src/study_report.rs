@@ -100,16 +100,17 @@ pub fn figure_data(a: &StudyAnalysis) -> StudyFigureData {
             t_star: fig_msd(&p.t_star_jam),
         });
     }
-    for g in &a.groups {
+    // zones and dn/dt_max per group: orifice studies only (silo groups are in `a.silo`)
+    let groups = if a.kind.silo { &[][..] } else { &a.groups[..] };
+    for g in groups {
+        // a group is labelled by R unless the study varies U_b only
+        let by_ub = a.kind.varies_ub && !a.kind.varies_r;
         let (axis, value) = match (g.r_ratio, g.ub_m_s) {
-            (Some(r), _) if a.kind.varies_r || !a.kind.varies_ub => (ZoneAxis::R, r),
-            (_, Some(u)) => (ZoneAxis::Ub, u),
-            (Some(r), None) => (ZoneAxis::R, r),
-            _ => continue,
+            (_, Some(u)) if by_ub => (ZoneAxis::Ub, u),
+            (Some(r), _) => (ZoneAxis::R, r),
+            (None, Some(u)) => (ZoneAxis::Ub, u),
+            (None, None) => continue,
         };
-        if a.kind.silo {
-            continue;
-        }
         d.zones.push(ZoneRow {
             axis,
             value,

@@ -38,7 +38,7 @@ use jamflow_study::stats::{wilson_interval, Z95};
 use serde::Deserialize;
 use toml::Value;
 
-use super::study::{build_trial, format_value, Axis, Study, Trial};
+use super::study::{as_f64, build_trial, format_value, round12, Axis, Study, Trial};
 use super::table::TrialRecord;
 
 /// Most refinement rounds a study may ask for.
@@ -78,14 +78,6 @@ pub struct Refine {
     pub axis: Option<usize>,
     pub min_step: f64,
     pub max_width: f64,
-}
-
-fn num(v: &Value) -> Option<f64> {
-    match v {
-        Value::Float(f) => Some(*f),
-        Value::Integer(i) => Some(*i as f64),
-        _ => None,
-    }
 }
 
 impl RefineSection {
@@ -136,7 +128,7 @@ impl RefineSection {
                         ),
                     )
                 })?;
-                if axes[i].values.iter().any(|v| num(v).is_none()) {
+                if axes[i].values.iter().any(|v| as_f64(v).is_none()) {
                     return Err(bad("axis", format!("axis `{name}` is not numeric")));
                 }
                 Some(i)
@@ -273,7 +265,7 @@ fn plan_round(
             let mut members: Vec<(f64, usize)> = groups[&g]
                 .iter()
                 .filter(|&&i| points[i].completed > 0)
-                .filter_map(|&i| num(&points[i].values[ax]).map(|x| (x, i)))
+                .filter_map(|&i| as_f64(&points[i].values[ax]).map(|x| (x, i)))
                 .collect();
             members.sort_by(|a, b| a.0.total_cmp(&b.0));
             let p_of = |i: usize| points[i].jammed as f64 / points[i].completed as f64;
@@ -292,9 +284,7 @@ fn plan_round(
             if let Some((_, w)) = best {
                 let (xa, ia) = members[w];
                 let (xb, _) = members[w + 1];
-                let mid: f64 = format!("{:.11e}", (xa + xb) / 2.0)
-                    .parse()
-                    .unwrap_or((xa + xb) / 2.0);
+                let mid = round12((xa + xb) / 2.0);
                 let mut vals = points[ia].values.clone();
                 vals[ax] = Value::Float(mid);
                 for &seed in &s.seeds {

@@ -299,11 +299,11 @@ pub fn stem_of(key: &str) -> String {
 }
 
 /// Round to 12 significant digits (ranges: `2.0 + 2 × 0.4` is 2.8, not 2.8000000000000003).
-fn round12(x: f64) -> f64 {
+pub(crate) fn round12(x: f64) -> f64 {
     format!("{x:.11e}").parse().unwrap_or(x)
 }
 
-fn as_f64(v: &Value) -> Option<f64> {
+pub(crate) fn as_f64(v: &Value) -> Option<f64> {
     match v {
         Value::Float(f) => Some(*f),
         Value::Integer(i) => Some(*i as f64),
