@@ -42,6 +42,14 @@ impl Default for OrificeSetup {
     }
 }
 
+/// Default Verlet skin of the orifice runs, in moving-particle diameters. Grains in the 2.4 mm pipe
+/// move ~10× faster than in the duct (≈ 1–2 m/s), so a skin of 0.1 × the smallest (lining, 0.45 mm)
+/// diameter triggered a neighbour build every ≈ 11 DEM steps and the builds took a third of the
+/// DEM time. 0.2 d (the 0.2 mm skin of the LAMMPS anchor input) builds every ≈ 50 steps and made
+/// the DEM part of a trial 1.65× faster (measured; 0.3 d gains nothing more). The skin changes the
+/// cost, never the forces: every pair within R_i + R_j is in the list either way.
+pub const ORIFICE_SKIN_OVER_D: f64 = 0.2;
+
 /// The particles (moving packing + fixed lining) and DEM parameters of the orifice; returns them
 /// with the largest DEM step of the SPEC §1 rule (N_c = 20).
 pub fn orifice_particles(s: &OrificeSetup) -> Result<(Particles, DemParams, f64), CouplingError> {
@@ -89,7 +97,7 @@ pub fn orifice_particles(s: &OrificeSetup) -> Result<(Particles, DemParams, f64)
     let dt_max = timestep::max_dt(t0, 20, model.max_gamma_n(timestep::min_meff(&inp)));
     let params = DemParams {
         dt: dt_max,
-        skin: 0.1 * s.d,
+        skin: ORIFICE_SKIN_OVER_D * s.d,
         gravity: [0.0; 3],
         bx: BoxDims {
             lo: [0.0; 3],

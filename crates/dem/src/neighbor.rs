@@ -153,8 +153,17 @@ pub fn build(inp: &BuildInput) -> NeighborList {
     let (ox, oy, oz) = (offsets(0), offsets(1), offsets(2));
     let half = [0.5 * l[0], 0.5 * l[1], 0.5 * l[2]];
 
+    // rows past the last moving particle hold no pair: every j > i there is immobile
+    let n_active = inp
+        .immobile
+        .iter()
+        .rposition(|&im| !im)
+        .map_or(0, |k| k + 1);
     let row = |i: usize, out: &mut Vec<(u32, u8)>| {
         out.clear();
+        if i >= n_active {
+            return;
+        }
         let xi = inp.x[i];
         let ci = cells[i];
         let cz = ci % nc[2];

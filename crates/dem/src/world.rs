@@ -131,6 +131,9 @@ pub struct DemWorld<M: ContactModel> {
     /// once with LAMMPS's expressions (so the kicks are bitwise those of computing them every
     /// step); zero for particles that never move, which makes the kick loops branch-free.
     coef: Vec<[f64; 2]>,
+    /// One past the last moving particle (set with `coef`): the integration loops stop there, as
+    /// the particles behind it never move (the spatial sort puts them at the end).
+    n_active: usize,
 }
 
 impl<M: ContactModel> DemWorld<M> {
@@ -166,6 +169,7 @@ impl<M: ContactModel> DemWorld<M> {
             pool,
             scratch: Vec::new(),
             coef: Vec::new(),
+            n_active: 0,
         }
     }
 
@@ -210,9 +214,10 @@ impl<M: ContactModel> DemWorld<M> {
             self.rebuild();
             self.check_inside()?;
         }
-        self.compute_forces(true);
+        // forces and the final half kick in one pass over the particles
+        let acc = self.forces(true, true);
         self.state.step += 1;
-        self.final_integrate()?;
+        self.final_integrate(acc)?;
         self.check_overlap()?;
         Ok(rebuilt)
     }
@@ -243,25 +248,26 @@ impl<M: ContactModel> DemWorld<M> {
         }
         if self.coef.len() != p.len() {
             self.coef = kick_coefficients(p, dt);
+            self.n_active = active_len(p);
         }
-        let coef = &self.coef;
+        let na = self.n_active;
+        let coef = &self.coef[..na];
+        let (x, v, omega, f, torque, xr) = (
+            &mut p.x[..na],
+            &mut p.v[..na],
+            &mut p.omega[..na],
+            &p.f[..na],
+            &p.torque[..na],
+            &xr[..na],
+        );
         let maxd = match &self.pool {
-            None => kick_drift(
-                &mut p.x,
-                &mut p.v,
-                &mut p.omega,
-                &p.f,
-                &p.torque,
-                coef,
-                xr,
-                dt,
-            ),
+            None => kick_drift(x, v, omega, f, torque, coef, xr, dt),
             Some(pool) => pool.install(|| {
                 const C: usize = INTEGRATE_CHUNK;
-                p.x.par_chunks_mut(C)
-                    .zip(p.v.par_chunks_mut(C))
-                    .zip(p.omega.par_chunks_mut(C))
-                    .zip(p.f.par_chunks(C).zip(p.torque.par_chunks(C)))
+                x.par_chunks_mut(C)
+                    .zip(v.par_chunks_mut(C))
+                    .zip(omega.par_chunks_mut(C))
+                    .zip(f.par_chunks(C).zip(torque.par_chunks(C)))
                     .zip(coef.par_chunks(C).zip(xr.par_chunks(C)))
                     .map(|((((x, v), w), (f, t)), (c, x0))| kick_drift(x, v, w, f, t, c, x0, dt))
                     .reduce(|| 0.0, f64::max)
@@ -270,25 +276,10 @@ impl<M: ContactModel> DemWorld<M> {
         maxd > trig
     }
 
-    fn final_integrate(&mut self) -> Result<(), DemError> {
-        let dt = self.params.dt;
-        let p = &mut self.state.p;
-        if self.coef.len() != p.len() {
-            self.coef = kick_coefficients(p, dt);
-        }
-        let coef = &self.coef;
-        let acc = match &self.pool {
-            None => kick(&mut p.v, &mut p.omega, &p.f, &p.torque, coef),
-            Some(pool) => pool.install(|| {
-                const C: usize = INTEGRATE_CHUNK;
-                p.v.par_chunks_mut(C)
-                    .zip(p.omega.par_chunks_mut(C))
-                    .zip(p.f.par_chunks(C).zip(p.torque.par_chunks(C)))
-                    .zip(coef.par_chunks(C))
-                    .map(|(((v, w), (f, t)), c)| kick(v, w, f, t, c))
-                    .sum::<f64>()
-            }),
-        };
+    /// End of LAMMPS `final_integrate`: the second half kick was applied with the forces (see
+    /// [`Self::forces`]); `acc`, a sum of the kicked velocities, is finite exactly when every
+    /// state stayed finite.
+    fn final_integrate(&mut self, acc: f64) -> Result<(), DemError> {
         if acc.is_finite() {
             return Ok(());
         }
@@ -443,6 +434,7 @@ impl<M: ContactModel> DemWorld<M> {
         {
             let pm = spatial_order(
                 &p.x,
+                &p.state,
                 &bx,
                 2.0 * p.radius.iter().cloned().fold(0.0, f64::max) + self.params.skin,
             );
@@ -528,7 +520,19 @@ impl<M: ContactModel> DemWorld<M> {
     /// block's particles (transposed list, ordered by j), the nearby walls, then F_ext + m g and
     /// T = −R Σ tor. Blocks never depend on the thread count, so neither does any sum's order.
     pub fn compute_forces(&mut self, update: bool) {
+        self.forces(update, false);
+    }
+
+    /// [`Self::compute_forces`], and with `kick` also the second half kick v += Δt/2 F/m,
+    /// ω += Δt/2 T/I of each particle block right after its forces are complete (one pass over
+    /// the particles instead of two). Returns a sum of the kicked velocities (0 without `kick`).
+    fn forces(&mut self, update: bool, kick: bool) -> f64 {
         let dt = self.params.dt;
+        if kick && self.coef.len() != self.state.p.len() {
+            self.coef = kick_coefficients(&self.state.p, dt);
+            self.n_active = active_len(&self.state.p);
+        }
+        let (coef, n_active): (&[[f64; 2]], usize) = (&self.coef, self.n_active);
         let n = self.state.p.len();
         let st = &mut self.state;
         let nl = &mut st.nl;
@@ -726,25 +730,38 @@ impl<M: ContactModel> DemWorld<M> {
         let wall_offs: &[u32] = &st.wall_block_offs;
         let p = &mut st.p;
         let (radius, mass, pstate): (&[f64], &[f64], &[State]) = (&p.radius, &p.mass, &p.state);
-        let (x, v, omega, f_ext): (&[V3], &[V3], &[V3], &[V3]) = (&p.x, &p.v, &p.omega, &p.f_ext);
-        type GJob<'a> = (usize, &'a mut [V3], &'a mut [V3], &'a mut [V3]);
+        let (x, f_ext): (&[V3], &[V3]) = (&p.x, &p.f_ext);
+        type GJob<'a> = (
+            usize,
+            &'a mut [V3],
+            &'a mut [V3],
+            &'a mut [V3],
+            &'a mut [V3],
+            &'a mut [V3],
+        );
         let mut gjobs: Vec<GJob> = Vec::with_capacity(nblocks);
         {
             let mut fr: &mut [V3] = &mut p.f;
             let mut tr: &mut [V3] = &mut p.torque;
             let mut wr: &mut [V3] = &mut st.wall_shear;
+            let mut vr: &mut [V3] = &mut p.v;
+            let mut or: &mut [V3] = &mut p.omega;
             for b in 0..nblocks {
                 let len = BLOCK.min(n - b * BLOCK);
                 let (a, r1) = std::mem::take(&mut fr).split_at_mut(len);
                 let (c, r2) = std::mem::take(&mut tr).split_at_mut(len);
                 let (d, r3) = std::mem::take(&mut wr).split_at_mut(len * nw);
+                let (e, r4) = std::mem::take(&mut vr).split_at_mut(len);
+                let (g, r5) = std::mem::take(&mut or).split_at_mut(len);
                 fr = r1;
                 tr = r2;
                 wr = r3;
-                gjobs.push((b, a, c, d));
+                vr = r4;
+                or = r5;
+                gjobs.push((b, a, c, d, e, g));
             }
         }
-        let gather_block = |(b, f, t, ws): GJob| -> (u64, f64) {
+        let gather_block = |(b, f, t, ws, vb, wb): GJob| -> (u64, f64, f64) {
             let i0 = b * BLOCK;
             // incoming entries of each particle, summed without branches (non-touching entries
             // hold zero force buffers)
@@ -799,11 +816,11 @@ impl<M: ContactModel> DemWorld<M> {
                     radi: r,
                     radj: 0.0,
                     vr: [
-                        v[i][0] - wall.velocity[0],
-                        v[i][1] - wall.velocity[1],
-                        v[i][2] - wall.velocity[2],
+                        vb[li][0] - wall.velocity[0],
+                        vb[li][1] - wall.velocity[1],
+                        vb[li][2] - wall.velocity[2],
                     ],
-                    wi: omega[i],
+                    wi: wb[li],
                     wj: [0.0; 3],
                     meff: mass[i],
                 };
@@ -835,17 +852,33 @@ impl<M: ContactModel> DemWorld<M> {
                     fi[2] += fe[2];
                 }
             }
-            (wc, wov)
+            // the second half kick of the block's moving particles
+            let acc = if kick {
+                let na = n_active.clamp(i0, i0 + f.len()) - i0;
+                kick_slice(
+                    &mut vb[..na],
+                    &mut wb[..na],
+                    &f[..na],
+                    &t[..na],
+                    &coef[i0..i0 + na],
+                )
+            } else {
+                0.0
+            };
+            (wc, wov, acc)
         };
-        let wres: Vec<(u64, f64)> = match &self.pool {
+        let wres: Vec<(u64, f64, f64)> = match &self.pool {
             Some(pool) => pool.install(|| gjobs.into_par_iter().map(gather_block).collect()),
             None => gjobs.into_iter().map(gather_block).collect(),
         };
-        for (c, m) in wres {
+        let mut acc = 0.0;
+        for (c, m, a) in wres {
             stats.wall_contacts += c;
             stats.max_overlap_ratio = stats.max_overlap_ratio.max(m);
+            acc += a;
         }
         st.last = stats;
+        acc
     }
 
     /// Kinetic, rotational and elastic energy and linear momentum of the moving particles.
@@ -986,7 +1019,7 @@ impl<M: ContactModel> DemWorld<M> {
 }
 
 /// Particles per parallel chunk of the integration loops.
-const INTEGRATE_CHUNK: usize = 2048;
+const INTEGRATE_CHUNK: usize = 512;
 
 /// Per-particle kick coefficients (see `DemWorld::coef`).
 fn kick_coefficients(p: &Particles, dt: f64) -> Vec<[f64; 2]> {
@@ -1002,6 +1035,14 @@ fn kick_coefficients(p: &Particles, dt: f64) -> Vec<[f64; 2]> {
             }
         })
         .collect()
+}
+
+/// One past the last moving particle.
+fn active_len(p: &Particles) -> usize {
+    p.state
+        .iter()
+        .rposition(|s| s.is_moving())
+        .map_or(0, |k| k + 1)
 }
 
 /// First half kick and drift (LAMMPS `fix nve/sphere` initial_integrate) of a slice of particles;
@@ -1052,7 +1093,7 @@ fn half_kick(v: &mut V3, w: &mut V3, f: &V3, t: &V3, [dtfm, dtirotate]: [f64; 2]
 /// Second half kick (final_integrate); returns a sum of the velocities whose finiteness tells
 /// whether every state stayed finite (x and ω can only turn non-finite through v or T, and T
 /// turns v non-finite in the same step).
-fn kick(v: &mut [V3], w: &mut [V3], f: &[V3], t: &[V3], coef: &[[f64; 2]]) -> f64 {
+fn kick_slice(v: &mut [V3], w: &mut [V3], f: &[V3], t: &[V3], coef: &[[f64; 2]]) -> f64 {
     let mut acc = 0.0;
     let it = v
         .iter_mut()
@@ -1086,8 +1127,10 @@ impl Potential for crate::contact::HertzMindlin {
     }
 }
 
-/// Permutation (new → old) that orders particles by their cell in a grid of size ≈ `cell`.
-fn spatial_order(x: &[V3], bx: &BoxDims, cell: f64) -> Vec<u32> {
+/// Permutation (new → old) that orders particles by their cell in a grid of size ≈ `cell`, the
+/// moving ones first: the particles that never move then sit at the end of the arrays, where the
+/// integration loops and the neighbour build (their rows hold no j > i) skip them.
+fn spatial_order(x: &[V3], state: &[State], bx: &BoxDims, cell: f64) -> Vec<u32> {
     let l = bx.len();
     let nc: Vec<usize> = (0..3)
         .map(|a| ((l[a] / cell).floor() as usize).max(1))
@@ -1104,13 +1147,14 @@ fn spatial_order(x: &[V3], bx: &BoxDims, cell: f64) -> Vec<u32> {
         }
         (c[0] * nc[1] + c[1]) * nc[2] + c[2]
     };
-    let mut keyed: Vec<(usize, u32)> = x
+    let mut keyed: Vec<(bool, usize, u32)> = x
         .iter()
+        .zip(state)
         .enumerate()
-        .map(|(i, p)| (key(p), i as u32))
+        .map(|(i, (p, s))| (!s.is_moving(), key(p), i as u32))
         .collect();
     keyed.sort_unstable();
-    keyed.into_iter().map(|(_, i)| i).collect()
+    keyed.into_iter().map(|(_, _, i)| i).collect()
 }
 
 impl DemState {

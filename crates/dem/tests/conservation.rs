@@ -35,3 +35,71 @@ fn results_are_bit_identical_for_one_and_two_threads_and_on_rerun() {
 fn restart_from_checkpoint_is_bit_identical() {
     assert_check(validate::restart_bitwise(600, 1_000));
 }
+
+/// With fixed and held particles and spatial sorting (which moves the immobile particles to the
+/// end of the arrays, where the integration and the neighbour build skip them), results stay
+/// bit-identical for 1 and 2 threads, restarts continue bit-identically, and the immobile
+/// particles never move.
+#[test]
+fn immobile_particles_sorted_last_keep_runs_bit_identical_and_never_move() {
+    use jamflow_dem::{checkpoint, DemWorld, HookeHistory, State};
+    let (mut params, mut p) = validate::test_system(900, 11);
+    params.sort_every = 3;
+    for i in 0..p.len() {
+        let s = match i % 7 {
+            0 | 3 => State::Fixed,
+            5 => State::Held,
+            _ => continue,
+        };
+        p.state[i] = s;
+        p.v[i] = [0.0; 3];
+        p.omega[i] = [0.0; 3];
+    }
+    let x0: std::collections::HashMap<u64, [f64; 3]> =
+        (0..p.len()).map(|i| (p.id[i], p.x[i])).collect();
+    let run = |threads: usize, split: Option<u64>| {
+        let mut w = DemWorld::new(
+            params.clone(),
+            HookeHistory::paper_table1(),
+            p.clone(),
+            threads,
+        );
+        match split {
+            None => w.run(2_000).unwrap(),
+            Some(k) => {
+                w.run(k).unwrap();
+                let bytes = checkpoint::encode(&w.params, &w.state);
+                let (pp, st) = checkpoint::decode(&bytes, Some(&params)).unwrap();
+                w = DemWorld::from_state(pp, HookeHistory::paper_table1(), st, threads);
+                w.run(2_000 - k).unwrap();
+            }
+        }
+        w
+    };
+    let a = run(1, None);
+    let b = run(2, None);
+    let c = run(1, Some(777));
+    let (da, db, dc) = (
+        checkpoint::state_digest(&a.state),
+        checkpoint::state_digest(&b.state),
+        checkpoint::state_digest(&c.state),
+    );
+    assert_eq!(da, db, "1 vs 2 threads");
+    assert_eq!(da, dc, "restart");
+    assert!(a.state.rebuilds > 3, "the run must sort at least once");
+    let st = &a.state.p.state;
+    let first_immobile = st.iter().position(|s| !s.is_moving()).unwrap();
+    assert!(
+        st[first_immobile..].iter().all(|s| !s.is_moving()),
+        "immobile particles sorted last"
+    );
+    assert!(a.state.p.n_moving() < a.state.p.len());
+    for i in first_immobile..st.len() {
+        assert_eq!(
+            a.state.p.x[i], x0[&a.state.p.id[i]],
+            "immobile particle moved"
+        );
+    }
+    // the moving ones did move
+    assert!((0..first_immobile).any(|i| a.state.p.x[i] != x0[&a.state.p.id[i]]));
+}

@@ -23,7 +23,7 @@ use jamflow_fluid::FluidSolver;
 use jamflow_geom::lining::{LiningPlacement, OrificeLining};
 use jamflow_geom::{OrificePipe, PipeShape, Solid};
 use jamflow_io::case::{
-    Boundary, Case, DomainSection, ParticleGroup, RegionSection, Source, StateName,
+    Boundary, Case, ContactSection, DomainSection, ParticleGroup, RegionSection, Source, StateName,
 };
 use jamflow_io::trial::{InletProfileName, LiningPlacementName, PipeShapeName, StopRule};
 use jamflow_io::vtk::{self, Array, PvdSeries};
@@ -152,7 +152,14 @@ pub fn trial_to_case(tc: &TrialCase) -> Result<Case> {
             boundary: [Boundary::Periodic, Boundary::Wall, Boundary::Wall],
             gravity: [0.0; 3],
         },
-        contact: tc.contact.clone(),
+        contact: ContactSection {
+            // the trial's default skin is set by the moving grains, not the small lining spheres
+            skin: tc
+                .contact
+                .skin
+                .or(Some(jamflow_coupling::orifice::ORIFICE_SKIN_OVER_D * d)),
+            ..tc.contact.clone()
+        },
         walls: Vec::new(),
         particles: vec![fixed, moving],
         output: tc.output.clone(),
@@ -741,6 +748,7 @@ fn run_generic<M: ContactModel + Potential + Copy>(
         "arch_share_of_column_load": col.as_ref().map(|c| axial_orifice / (c.delta_p * a_duct)),
         "contacts": contacts.len(),
         "dt_dem_s": plan.dt_dem, "dt_cfd_s": plan.dt_cfd, "substeps": plan.substeps,
+        "dem_steps": sys.dem.state.step, "neighbor_rebuilds": sys.dem.state.rebuilds,
         "drag_law": law.name(),
         "bandwidth_m": sys.cg.options().bandwidth,
         "max_momentum_mismatch": split.max_momentum_mismatch,
