@@ -114,6 +114,7 @@ pub fn orifice_particles(s: &OrificeSetup) -> Result<(Particles, DemParams, f64)
         sort_every: 20,
         max_overlap_fraction: 0.1,
         escape_margin: 0.0,
+        reflect_lo: [true, false, false],
     };
     Ok((p, params, dt_max))
 }

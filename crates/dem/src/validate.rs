@@ -36,6 +36,7 @@ pub fn open_params(dt: f64, lo: V3, hi: V3) -> DemParams {
         sort_every: 0,
         max_overlap_fraction: 0.5,
         escape_margin: 1.0,
+        reflect_lo: [false; 3],
     }
 }
 
@@ -445,6 +446,7 @@ fn periodic_params(bx: BoxDims, dt: f64) -> DemParams {
         sort_every: 10,
         max_overlap_fraction: 0.1,
         escape_margin: 0.0,
+        reflect_lo: [false; 3],
     }
 }
 
@@ -733,6 +735,7 @@ pub fn lammps_params(data: &crate::lammps::DataFile, dt: f64) -> DemParams {
         sort_every: 0,
         max_overlap_fraction: 0.1,
         escape_margin: 0.0,
+        reflect_lo: [false; 3],
     }
 }
 

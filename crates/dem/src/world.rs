@@ -39,6 +39,13 @@ pub struct DemParams {
     pub max_overlap_fraction: f64,
     /// A centre may lie this far outside a non-periodic box face before it counts as escaped (m).
     pub escape_margin: f64,
+    /// Periodic axes whose lower face moving particles may not leave backwards: at a neighbour
+    /// build, a particle found below `lo` and still moving outwards has that velocity component
+    /// reversed and is not wrapped (the orifice trial's inlet, SPEC §4 [D]: the periodic image of
+    /// the inlet is the pipe outlet, and a duct particle wrapped there would land inside the pipe
+    /// wall). Leaving through the upper face still wraps.
+    #[serde(default)]
+    pub reflect_lo: [bool; 3],
 }
 
 /// Everything that evolves; serialised whole into checkpoints so that a restart continues
@@ -64,6 +71,9 @@ pub struct DemState {
     /// Time at step 0 (s); t = t0 + step·Δt.
     pub t0: f64,
     pub rebuilds: u64,
+    /// Velocity reversals at a `reflect_lo` face.
+    #[serde(default)]
+    pub reflections: u64,
     pub setup_done: bool,
     /// Counters of the last force evaluation.
     pub last: ForceStats,
@@ -417,6 +427,14 @@ impl<M: ContactModel> DemWorld<M> {
                     continue;
                 }
                 let prd = bx.hi[a] - bx.lo[a];
+                if self.params.reflect_lo[a] && p.x[i][a] < bx.lo[a] && p.state[i].is_moving() {
+                    // held back at the lower face: turned round while moving out, never wrapped
+                    if p.v[i][a] < 0.0 {
+                        p.v[i][a] = -p.v[i][a];
+                        self.state.reflections += 1;
+                    }
+                    continue;
+                }
                 let x = &mut p.x[i][a];
                 if *x < bx.lo[a] {
                     *x += prd;

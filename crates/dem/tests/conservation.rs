@@ -103,3 +103,60 @@ fn immobile_particles_sorted_last_keep_runs_bit_identical_and_never_move() {
     // the moving ones did move
     assert!((0..first_immobile).any(|i| a.state.p.x[i] != x0[&a.state.p.id[i]]));
 }
+
+/// A `reflect_lo` face is one-way: a particle leaving backwards through it is turned round at the
+/// next neighbour build and never wrapped to the far side, while without the flag it wraps; the
+/// upper face still wraps either way.
+#[test]
+fn reflect_lo_turns_back_particles_leaving_through_the_lower_face() {
+    use jamflow_dem::neighbor::BoxDims;
+    use jamflow_dem::{DemParams, DemWorld, HookeHistory, Particles, State};
+    let run = |reflect: bool, vx: f64| {
+        let mut p = Particles::default();
+        p.push(
+            7,
+            [0.6e-3, 2e-3, 2e-3],
+            [vx, 0.0, 0.0],
+            [0.0; 3],
+            0.5e-3,
+            2650.0,
+            State::Moving,
+        );
+        let params = DemParams {
+            dt: 1e-6,
+            skin: 1e-4,
+            gravity: [0.0; 3],
+            bx: BoxDims {
+                lo: [0.0; 3],
+                hi: [10e-3, 4e-3, 4e-3],
+                periodic: [true, false, false],
+            },
+            walls: Vec::new(),
+            no_immobile_wrap: [true, false, false],
+            sort_every: 20,
+            max_overlap_fraction: 0.1,
+            escape_margin: 0.0,
+            reflect_lo: [reflect, false, false],
+        };
+        let mut w = DemWorld::new(params, HookeHistory::paper_table1(), p, 1);
+        w.run(2_000).unwrap();
+        w
+    };
+    // 1 m/s for 2 ms: 2 mm of travel from x = 0.6 mm
+    let back = run(true, -1.0);
+    assert_eq!(back.state.reflections, 1);
+    assert_eq!(back.state.p.v[0][0], 1.0, "speed kept, direction reversed");
+    assert_eq!(back.state.p.image[0], [0, 0, 0], "never wrapped");
+    let x = back.state.p.x[0][0];
+    assert!(
+        x > 0.0 && x < 2.0e-3,
+        "back inside the box near the face: x = {x}"
+    );
+    let wrapped = run(false, -1.0);
+    assert_eq!(wrapped.state.reflections, 0);
+    assert_eq!(wrapped.state.p.image[0][0], -1, "wraps without the flag");
+    assert!(wrapped.state.p.x[0][0] > 8.0e-3);
+    let forward = run(true, 5.0);
+    assert_eq!(forward.state.p.image[0][0], 1, "the upper face still wraps");
+    assert_eq!(forward.state.reflections, 0);
+}

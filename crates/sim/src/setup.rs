@@ -320,6 +320,7 @@ pub fn build(case: &Case, file: &str, case_dir: &Path) -> Result<Built, CaseErro
         sort_every: 20,
         max_overlap_fraction: ct.max_overlap,
         escape_margin: 0.0,
+        reflect_lo: [false; 3],
     };
     Ok(Built {
         params,

@@ -324,12 +324,13 @@ fn run_generic<M: ContactModel + Potential + Copy>(
         interp(&pl, 0.5 * g.h[0], 1) - interp(&pl, t.duct_length - 0.5 * g.h[0], 1)
     };
 
-    let dem = DemWorld::new(
-        built.params.clone(),
-        model,
-        built.particles.clone(),
-        threads,
-    );
+    // SPEC §4 [D]: grains may not leave the duct backwards through the inlet (the periodic image
+    // of the inlet plane is the pipe outlet; see `DemParams::reflect_lo`)
+    let params = jamflow_dem::DemParams {
+        reflect_lo: [true, false, false],
+        ..built.params.clone()
+    };
+    let dem = DemWorld::new(params, model, built.particles.clone(), threads);
     let mut sys = CoupledSystem::new(fluid, dem, ccfg, case.run.dt.value(), built.dt_max)
         .map_err(|e| anyhow::anyhow!("{e}"))?;
     let plan = sys.plan;
@@ -749,6 +750,7 @@ fn run_generic<M: ContactModel + Potential + Copy>(
         "contacts": contacts.len(),
         "dt_dem_s": plan.dt_dem, "dt_cfd_s": plan.dt_cfd, "substeps": plan.substeps,
         "dem_steps": sys.dem.state.step, "neighbor_rebuilds": sys.dem.state.rebuilds,
+        "inlet_reflections": sys.dem.state.reflections,
         "drag_law": law.name(),
         "bandwidth_m": sys.cg.options().bandwidth,
         "max_momentum_mismatch": split.max_momentum_mismatch,

@@ -95,6 +95,7 @@ mod tests {
             sort_every: 0,
             max_overlap_fraction: 0.1,
             escape_margin: 0.0,
+            reflect_lo: [false; 3],
         };
         DemWorld::new(
             params,
