@@ -67,6 +67,10 @@ pub struct DemState {
     pub pair_force: Vec<[f64; 6]>,
     /// 1 where the entry was touching at the last evaluation (its `pair_force` is valid).
     pub touch: Vec<u8>,
+    /// Per list entry: the effective mass and 1/(2 min(R_i, R_j)) (derived from the list and the
+    /// particles at each build, so the contact loop divides only where the law does).
+    #[serde(skip)]
+    pub pair_aux: Vec<[f64; 2]>,
     pub step: u64,
     /// Time at step 0 (s); t = t0 + step·Δt.
     pub t0: f64,
@@ -518,6 +522,7 @@ impl<M: ContactModel> DemWorld<M> {
         self.state.x_ref = p.x.clone();
         self.state.pair_force.clear();
         self.state.pair_force.resize(self.state.nl.len(), [0.0; 6]);
+        self.state.pair_aux = pair_aux(&self.state.p, &self.state.nl);
         // entries that carry history are marked touching, so that the next evaluation clears it
         // if the pair separated during the drift that triggered this build
         self.state.touch = self
@@ -553,10 +558,14 @@ impl<M: ContactModel> DemWorld<M> {
         let (coef, n_active): (&[[f64; 2]], usize) = (&self.coef, self.n_active);
         let n = self.state.p.len();
         let st = &mut self.state;
-        let nl = &mut st.nl;
-        let ne = nl.j.len();
+        let ne = st.nl.j.len();
         st.pair_force.resize(ne, [0.0; 6]);
         st.touch.resize(ne, 0);
+        if st.pair_aux.len() != ne {
+            // after a restart (not kept in checkpoints: derived from the list and the particles)
+            st.pair_aux = pair_aux(&st.p, &st.nl);
+        }
+        let nl = &mut st.nl;
         let model = &self.model;
         let nblocks = n.div_ceil(BLOCK);
 
@@ -607,9 +616,9 @@ impl<M: ContactModel> DemWorld<M> {
         // plain slices (pointer + length in registers), not &Vec, so that the loops below do not
         // reload vector headers after every store
         let (px, pv, pw): (&[V3], &[V3], &[V3]) = (&st.p.x, &st.p.v, &st.p.omega);
-        let (prad, pmass, pstate): (&[f64], &[f64], &[State]) =
-            (&st.p.radius, &st.p.mass, &st.p.state);
+        let prad: &[f64] = &st.p.radius;
         let offs: &[u32] = &nl.offs;
+        let paux: &[[f64; 2]] = &st.pair_aux;
         let eis: &[u32] = &nl.i;
         let js: &[u32] = &nl.j;
         let codes: &[u8] = &nl.code;
@@ -686,15 +695,7 @@ impl<M: ContactModel> DemWorld<M> {
                 let ri = prad[i];
                 let rj = prad[j];
                 let radsum = ri + rj;
-                let mi = pmass[i];
-                let mj = pmass[j];
-                let meff = if !pstate[i].is_moving() {
-                    mj
-                } else if !pstate[j].is_moving() {
-                    mi
-                } else {
-                    mi * mj / (mi + mj)
-                };
+                let [meff, inv_2rmin] = paux[k];
                 let vi = pv[i];
                 let vj = pv[j];
                 let kin = Kin {
@@ -721,7 +722,7 @@ impl<M: ContactModel> DemWorld<M> {
                 at[0] += cf.tor[0];
                 at[1] += cf.tor[1];
                 at[2] += cf.tor[2];
-                let ov = (radsum - rsq.sqrt()) / (2.0 * ri.min(rj));
+                let ov = (radsum - rsq.sqrt()) * inv_2rmin;
                 maxov = maxov.max(ov);
             }
             flush(cur, &af, &at, fo, to);
@@ -1055,6 +1056,27 @@ fn kick_coefficients(p: &Particles, dt: f64) -> Vec<[f64; 2]> {
         .collect()
 }
 
+/// Per list entry the effective mass (LAMMPS: immobile partners have infinite mass, so m_eff is
+/// the moving particle's mass; otherwise m_i m_j / (m_i + m_j), the same expression as before) and
+/// the reciprocal of the smaller diameter, for the overlap ratio.
+fn pair_aux(p: &Particles, nl: &NeighborList) -> Vec<[f64; 2]> {
+    nl.i.iter()
+        .zip(&nl.j)
+        .map(|(&i, &j)| {
+            let (i, j) = (i as usize, j as usize);
+            let (mi, mj) = (p.mass[i], p.mass[j]);
+            let meff = if !p.state[i].is_moving() {
+                mj
+            } else if !p.state[j].is_moving() {
+                mi
+            } else {
+                mi * mj / (mi + mj)
+            };
+            [meff, 1.0 / (2.0 * p.radius[i].min(p.radius[j]))]
+        })
+        .collect()
+}
+
 /// One past the last moving particle.
 fn active_len(p: &Particles) -> usize {
     p.state
@@ -1203,6 +1225,7 @@ impl DemState {
             + self.wall_shear.capacity() * v3
             + self.x_ref.capacity() * v3
             + self.pair_force.capacity() * 48
+            + self.pair_aux.capacity() * 16
             + self.touch.capacity()
             + self.wall_pairs.capacity() * 8
             + self.wall_block_offs.capacity() * 4
