@@ -39,11 +39,11 @@ pub struct DemParams {
     pub max_overlap_fraction: f64,
     /// A centre may lie this far outside a non-periodic box face before it counts as escaped (m).
     pub escape_margin: f64,
-    /// Periodic axes whose lower face moving particles may not leave backwards: at a neighbour
-    /// build, a particle found below `lo` and still moving outwards has that velocity component
-    /// reversed and is not wrapped (the orifice trial's inlet, SPEC §4 [D]: the periodic image of
-    /// the inlet is the pipe outlet, and a duct particle wrapped there would land inside the pipe
-    /// wall). Leaving through the upper face still wraps.
+    /// Periodic axes whose lower face moving particles may not leave backwards: a centre that
+    /// drifts below `lo` is mirrored back (x → 2 lo − x, v → −v: a specular reflection, at most
+    /// 2 v Δt of travel) in the same step (the orifice trial's inlet, SPEC §4 [D]: the periodic
+    /// image of the inlet is the pipe outlet, and a duct particle wrapped there would land inside
+    /// the pipe wall). Leaving through the upper face still wraps.
     #[serde(default)]
     pub reflect_lo: [bool; 3],
 }
@@ -75,7 +75,7 @@ pub struct DemState {
     /// Time at step 0 (s); t = t0 + step·Δt.
     pub t0: f64,
     pub rebuilds: u64,
-    /// Velocity reversals at a `reflect_lo` face.
+    /// Reflections at a `reflect_lo` face.
     #[serde(default)]
     pub reflections: u64,
     pub setup_done: bool,
@@ -287,6 +287,22 @@ impl<M: ContactModel> DemWorld<M> {
                     .reduce(|| 0.0, f64::max)
             }),
         };
+        let mut maxd = maxd;
+        for (a, &on) in self.params.reflect_lo.iter().enumerate() {
+            if !on {
+                continue;
+            }
+            let lo = self.params.bx.lo[a];
+            for ((x, v), x0) in p.x[..na].iter_mut().zip(&mut p.v[..na]).zip(&xr[..na]) {
+                if x[a] < lo {
+                    x[a] = 2.0 * lo - x[a];
+                    v[a] = -v[a];
+                    self.state.reflections += 1;
+                    let d = (0..3).map(|b| (x[b] - x0[b]) * (x[b] - x0[b])).sum::<f64>();
+                    maxd = maxd.max(d);
+                }
+            }
+        }
         maxd > trig
     }
 
@@ -431,14 +447,6 @@ impl<M: ContactModel> DemWorld<M> {
                     continue;
                 }
                 let prd = bx.hi[a] - bx.lo[a];
-                if self.params.reflect_lo[a] && p.x[i][a] < bx.lo[a] && p.state[i].is_moving() {
-                    // held back at the lower face: turned round while moving out, never wrapped
-                    if p.v[i][a] < 0.0 {
-                        p.v[i][a] = -p.v[i][a];
-                        self.state.reflections += 1;
-                    }
-                    continue;
-                }
                 let x = &mut p.x[i][a];
                 if *x < bx.lo[a] {
                     *x += prd;
