@@ -257,6 +257,35 @@ fn bundled_default_case_loads_and_resolves() {
     );
 }
 
+/// Every case file shipped in `cases/` (the README's, the paper's and those the docs time) loads,
+/// passes the physical checks and resolves its set-up.
+#[test]
+fn every_bundled_case_passes_check() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let mut n = 0;
+    for e in std::fs::read_dir(root.join("cases")).unwrap() {
+        let path = e.unwrap().path();
+        if path.extension().is_none_or(|x| x != "toml") {
+            continue;
+        }
+        let o = jamflow()
+            .current_dir(&root)
+            .arg("run")
+            .arg(&path)
+            .arg("--check")
+            .output()
+            .unwrap();
+        assert!(
+            o.status.success(),
+            "{}: {}",
+            path.display(),
+            String::from_utf8_lossy(&o.stderr)
+        );
+        n += 1;
+    }
+    assert!(n >= 14, "only {n} case files found");
+}
+
 fn coupled_case() -> String {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../cases/coupled_settling.toml");
     std::fs::read_to_string(path).unwrap()

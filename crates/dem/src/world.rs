@@ -76,7 +76,6 @@ pub struct DemState {
     pub t0: f64,
     pub rebuilds: u64,
     /// Reflections at a `reflect_lo` face.
-    #[serde(default)]
     pub reflections: u64,
     pub setup_done: bool,
     /// Counters of the last force evaluation.
@@ -430,6 +429,19 @@ impl<M: ContactModel> DemWorld<M> {
         ]
     }
 
+    /// Reorder (or compact) the particles by `perm` (new → old), with their wall histories; the
+    /// kick coefficients are recomputed at the next step.
+    fn permute_particles(&mut self, perm: &[u32]) {
+        self.state.p.permute(perm);
+        let nw = self.params.walls.len();
+        let old = std::mem::take(&mut self.state.wall_shear);
+        self.state.wall_shear = perm
+            .iter()
+            .flat_map(|&o| old[o as usize * nw..(o as usize + 1) * nw].iter().copied())
+            .collect();
+        self.coef.clear();
+    }
+
     /// Wrap periodic coordinates, optionally reorder spatially, rebuild the list and carry the
     /// tangential history over.
     pub fn rebuild(&mut self) {
@@ -469,20 +481,14 @@ impl<M: ContactModel> DemWorld<M> {
                 2.0 * p.radius.iter().cloned().fold(0.0, f64::max) + self.params.skin,
             );
             if pm.iter().enumerate().any(|(a, &b)| a as u32 != b) {
-                p.permute(&pm);
-                self.coef.clear();
-                let nw = self.params.walls.len();
-                let old = std::mem::take(&mut self.state.wall_shear);
-                self.state.wall_shear = pm
-                    .iter()
-                    .flat_map(|&o| old[o as usize * nw..(o as usize + 1) * nw].iter().copied())
-                    .collect();
+                self.permute_particles(&pm);
                 perm = Some(match perm {
                     Some(pr) => pm.iter().map(|&o| pr[o as usize]).collect(),
                     None => pm,
                 });
             }
         }
+        let p = &mut self.state.p;
         let immobile: Vec<bool> = p.state.iter().map(|s| !s.is_moving()).collect();
         let threads = self.pool.as_ref().map_or(1, |t| t.current_num_threads());
         let inp = BuildInput {

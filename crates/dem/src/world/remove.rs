@@ -18,14 +18,7 @@ impl<M: ContactModel> DemWorld<M> {
         if removed == 0 {
             return 0;
         }
-        self.state.p.permute(&keep);
-        let nw = self.params.walls.len();
-        let old = std::mem::take(&mut self.state.wall_shear);
-        self.state.wall_shear = keep
-            .iter()
-            .flat_map(|&o| old[o as usize * nw..(o as usize + 1) * nw].iter().copied())
-            .collect();
-        self.coef.clear();
+        self.permute_particles(&keep);
         if self.state.setup_done {
             self.rebuild_mapped(Some(keep));
         } else {
