@@ -88,6 +88,12 @@ pub struct CouplingConfig {
     /// Largest number of DEM steps per coupling step for the automatic choice, default 100.
     #[serde(default = "max_sub")]
     pub max_substeps: u64,
+    /// Sub-cycle the fluid (default true): when the fluid's Courant number over a coupling step
+    /// would exceed `courant_target` (the flow has outgrown the step plan, e.g. interstitial flow
+    /// through a crowded pipe), the fluid takes m = ⌈Co/courant_target⌉ equal steps of Δt_CFD/m
+    /// with the same coupling inputs; the coupling interval and the DEM are unchanged.
+    #[serde(default = "yes")]
+    pub fluid_subcycling: bool,
     /// Velocity scale (m/s) for the automatic Courant estimate, added to the inlet-based estimate.
     #[serde(default)]
     pub velocity_scale: Option<f64>,
@@ -127,6 +133,7 @@ impl Default for CouplingConfig {
             force_interval: None,
             courant_target: 0.4,
             max_substeps: 100,
+            fluid_subcycling: true,
             velocity_scale: None,
         }
     }

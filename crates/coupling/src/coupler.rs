@@ -271,7 +271,14 @@ pub struct TimeSplit {
     pub max_momentum_mismatch: f64,
     /// Coupling steps in which the φ_s cap acted somewhere.
     pub capped_steps: u64,
+    /// Coupling steps whose fluid solve was sub-cycled (`coupling.fluid_subcycling`).
+    pub fluid_subcycled_steps: u64,
+    /// Largest number of fluid sub-steps in one coupling step (0 = never sub-cycled).
+    pub max_fluid_subcycles: u64,
 }
+
+/// Most fluid sub-steps per coupling step (`CouplingConfig::fluid_subcycling`).
+pub const MAX_FLUID_SUBCYCLES: u64 = 64;
 
 /// Fluid + particles + the exchange between them.
 pub struct CoupledSystem<M: ContactModel> {
@@ -464,7 +471,7 @@ impl<M: ContactModel> CoupledSystem<M> {
     pub fn step(&mut self) -> Result<&CouplingStats, CouplingError> {
         // (1) fluid solve with the current φ_s, U_s and drag source
         let t = Instant::now();
-        let fstats = self.fluid.step()?;
+        let fstats = self.fluid_step()?;
         self.split.cfd_s += t.elapsed().as_secs_f64();
         let t = Instant::now();
         let fluid_force = self.source_total();
@@ -511,6 +518,43 @@ impl<M: ContactModel> CoupledSystem<M> {
         self.last.step = self.step;
         self.last.time = self.time();
         Ok(&self.last)
+    }
+
+    /// Step (1): the fluid over one coupling interval Δt_CFD. With `fluid_subcycling`, when the
+    /// Courant number of the current velocity over Δt_CFD exceeds `courant_target` the interval is
+    /// split into m = ⌈Co/courant_target⌉ equal fluid steps (at most [`MAX_FLUID_SUBCYCLES`]; a
+    /// flow that needs more is left to the fluid's own Courant check, which stops the run). The
+    /// inputs φ_f, U_s and the drag source are held over the interval, so the fluid receives the
+    /// same drag impulse S Δt_CFD and the momentum identity is unchanged; the DEM sub-steps and
+    /// the coupling interval do not change, and a step below the target is bit-identical to an
+    /// unsub-cycled one.
+    fn fluid_step(&mut self) -> Result<jamflow_fluid::StepStats, CouplingError> {
+        let dt = self.plan.dt_cfd;
+        let co = self.fluid.courant();
+        let target = self.cfg.courant_target;
+        let m = if self.cfg.fluid_subcycling && co > target {
+            (co / target).ceil() as u64
+        } else {
+            1
+        };
+        if m <= 1 || m > MAX_FLUID_SUBCYCLES {
+            return Ok(self.fluid.step()?);
+        }
+        self.fluid.set_dt(dt / m as f64);
+        let mut stats = None;
+        for _ in 0..m {
+            match self.fluid.step() {
+                Ok(s) => stats = Some(s),
+                Err(e) => {
+                    self.fluid.set_dt(dt);
+                    return Err(e.into());
+                }
+            }
+        }
+        self.fluid.set_dt(dt);
+        self.split.fluid_subcycled_steps += 1;
+        self.split.max_fluid_subcycles = self.split.max_fluid_subcycles.max(m);
+        Ok(stats.expect("m >= 2 fluid steps ran"))
     }
 
     fn source_total(&self) -> V3 {

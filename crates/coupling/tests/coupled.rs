@@ -112,3 +112,44 @@ fn a_force_interval_longer_than_the_particle_response_time_is_refused() {
     let e = plan_steps(&cfg, inp).unwrap_err();
     assert_eq!(e.0, "coupling.force_interval");
 }
+
+#[test]
+fn fluid_is_sub_cycled_when_the_flow_outgrows_the_coupling_step_and_stops_on_courant_without() {
+    // a flow 0.9 h/Δt_CFD fast (Courant 0.9 over one coupling step, limit 0.5, target 0.4)
+    let make = |subcycling: bool| {
+        let mut s = settling_system(40, 1).unwrap();
+        s.cfg.fluid_subcycling = subcycling;
+        let u = 0.9 * s.fluid.grid().h[2] / s.plan.dt_cfd;
+        s.fluid.set_velocity(|_| [0.0, 0.0, u]);
+        s
+    };
+    let mut s = make(true);
+    let (t0, dt) = (s.time(), s.plan.dt_cfd);
+    let substeps = s.plan.substeps;
+    let dem_steps = s.dem.state.step;
+    s.step().unwrap();
+    assert_eq!(s.split.fluid_subcycled_steps, 1);
+    assert_eq!(s.split.max_fluid_subcycles, 3, "m = ceil(0.9 / 0.4)");
+    assert!(
+        s.fluid.last_stats().courant <= 0.31,
+        "each fluid sub-step at Co 0.3"
+    );
+    // the coupling interval and the DEM are unchanged, and so is the fluid's step afterwards
+    assert!(
+        (s.time() - t0 - dt).abs() < 1e-12 * dt,
+        "{} vs {dt}",
+        s.time() - t0
+    );
+    assert_eq!(s.dem.state.step - dem_steps, substeps);
+    assert_eq!(s.fluid.config().numerics.dt, dt);
+    for _ in 0..5 {
+        let st = s.step().unwrap();
+        assert!(st.momentum_mismatch < 1e-10, "{}", st.momentum_mismatch);
+    }
+    let mut s = make(false);
+    let e = match s.step() {
+        Ok(_) => panic!("Courant 0.9 > 0.5 must stop the run"),
+        Err(e) => e.to_string(),
+    };
+    assert!(e.contains("Courant"), "{e}");
+}

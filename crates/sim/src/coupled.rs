@@ -248,6 +248,8 @@ fn run_generic<M: ContactModel + Potential + Copy>(
         "held_particles": p.state.iter().filter(|s| **s == jamflow_dem::State::Held).count(),
         "max_momentum_mismatch": split.max_momentum_mismatch,
         "capped_steps": split.capped_steps,
+        "fluid_subcycled_steps": split.fluid_subcycled_steps,
+        "max_fluid_subcycles": split.max_fluid_subcycles,
         "last": sys.last,
         "dem_s": split.dem_s,
         "cfd_s": split.cfd_s,

@@ -754,6 +754,8 @@ fn run_generic<M: ContactModel + Potential + Copy>(
         "drag_law": law.name(),
         "bandwidth_m": sys.cg.options().bandwidth,
         "max_momentum_mismatch": split.max_momentum_mismatch,
+        "fluid_subcycled_steps": split.fluid_subcycled_steps,
+        "max_fluid_subcycles": split.max_fluid_subcycles,
         "dem_s": split.dem_s, "cfd_s": split.cfd_s, "coupling_s": split.coupling_s,
         "wall_clock_s": elapsed,
         "particle_steps_per_s": (n_moving as f64 * sys.dem.state.step as f64) / elapsed.max(1e-9),
