@@ -44,7 +44,6 @@ pub struct DemParams {
     /// 2 v Δt of travel) in the same step (the orifice trial's inlet, SPEC §4 [D]: the periodic
     /// image of the inlet is the pipe outlet, and a duct particle wrapped there would land inside
     /// the pipe wall). Leaving through the upper face still wraps.
-    #[serde(default)]
     pub reflect_lo: [bool; 3],
 }
 
@@ -1071,8 +1070,8 @@ fn kick_coefficients(p: &Particles, dt: f64) -> Vec<[f64; 2]> {
 }
 
 /// Per list entry the effective mass (LAMMPS: immobile partners have infinite mass, so m_eff is
-/// the moving particle's mass; otherwise m_i m_j / (m_i + m_j), the same expression as before) and
-/// the reciprocal of the smaller diameter, for the overlap ratio.
+/// the moving particle's mass; otherwise m_i m_j / (m_i + m_j)) and the reciprocal of the smaller
+/// diameter, for the overlap ratio.
 fn pair_aux(p: &Particles, nl: &NeighborList) -> Vec<[f64; 2]> {
     nl.i.iter()
         .zip(&nl.j)

@@ -104,9 +104,9 @@ fn immobile_particles_sorted_last_keep_runs_bit_identical_and_never_move() {
     assert!((0..first_immobile).any(|i| a.state.p.x[i] != x0[&a.state.p.id[i]]));
 }
 
-/// A `reflect_lo` face is one-way: a particle leaving backwards through it is turned round at the
-/// next neighbour build and never wrapped to the far side, while without the flag it wraps; the
-/// upper face still wraps either way.
+/// A `reflect_lo` face is one-way: a particle leaving backwards through it is mirrored back in the
+/// same step and never wrapped to the far side, while without the flag it wraps; the upper face
+/// still wraps either way.
 #[test]
 fn reflect_lo_turns_back_particles_leaving_through_the_lower_face() {
     use jamflow_dem::neighbor::BoxDims;
