@@ -15,6 +15,7 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod bench;
+pub mod boxmg;
 pub mod cases;
 pub mod config;
 pub mod grid;

@@ -131,7 +131,7 @@ pub struct SolveError {
     pub history_short: String,
 }
 
-fn fail(solver: &'static str, it: usize, tol: f64, history: Vec<f64>) -> SolveError {
+pub(crate) fn fail(solver: &'static str, it: usize, tol: f64, history: Vec<f64>) -> SolveError {
     let n = history.len();
     let pick: Vec<String> = history
         .iter()
@@ -737,18 +737,18 @@ fn galerkin(cur: &Stencil, agg: &[u32], codes: &[[u8; 6]], coarse: &mut Stencil)
 
 /// Dense Cholesky factorisation A = L Lᵀ of a small SPD stencil matrix (the coarsest level).
 #[derive(Debug, Clone, Default)]
-struct DenseCholesky {
+pub(crate) struct DenseCholesky {
     n: usize,
     /// L row-major, full n × n (upper part unused).
     l: Vec<f64>,
     /// Whether the last [`DenseCholesky::factor`] succeeded.
-    ok: bool,
+    pub(crate) ok: bool,
 }
 
 impl DenseCholesky {
     /// Factor `a`; not `ok` if a pivot is not clearly positive (semi-definite, e.g. a fluid
     /// pocket without an outlet).
-    fn factor(&mut self, a: &Stencil) {
+    pub(crate) fn factor(&mut self, a: &Stencil) {
         let n = a.len();
         self.n = n;
         self.ok = false;
@@ -785,7 +785,7 @@ impl DenseCholesky {
         }
         self.ok = true;
     }
-    fn solve(&self, b: &[f64], x: &mut [f64]) {
+    pub(crate) fn solve(&self, b: &[f64], x: &mut [f64]) {
         let n = self.n;
         for i in 0..n {
             let mut s = b[i];

@@ -4,6 +4,7 @@
 
 use jamflow_geom::{CutCells, CutGrid, Solid};
 
+use crate::boxmg::BoxPcg;
 use crate::config::{Bc, Convection, FluidConfig, InletConfig, InletProfile};
 use crate::grid::Grid;
 use crate::linsolve::{
@@ -183,6 +184,9 @@ pub struct FluidSolver {
     fixed_bnd: Vec<(u8, u32, bool)>,
     prows: Vec<PRow>,
     mg: Option<Multigrid>,
+    /// The pressure solve on the structured box (no periodic axis); tried once.
+    boxp: Option<BoxPcg>,
+    box_tried: bool,
     work: StepWork,
 }
 
@@ -499,6 +503,8 @@ impl FluidSolver {
             fixed_bnd: Vec::new(),
             prows: Vec::new(),
             mg: None,
+            boxp: None,
+            box_tried: false,
             work: StepWork::default(),
         };
         solver.build_plans();
@@ -927,9 +933,17 @@ impl FluidSolver {
             crate::config::PressurePreconditioner::Multigrid
         );
         if use_mg {
-            match &mut self.mg {
-                Some(m) => m.refresh(&self.pmat),
-                None => self.mg = Some(Multigrid::new(&self.pmat, &self.pcoords, grid.n)),
+            if let Some(b) = &mut self.boxp {
+                b.refresh(&self.pmat);
+            } else if !self.box_tried {
+                self.box_tried = true;
+                self.boxp = BoxPcg::new(&self.pmat, &self.pcells, grid.n);
+            }
+            if self.boxp.is_none() {
+                match &mut self.mg {
+                    Some(m) => m.refresh(&self.pmat),
+                    None => self.mg = Some(Multigrid::new(&self.pmat, &self.pcoords, grid.n)),
+                }
             }
         }
         // ---- PISO correctors ----
@@ -964,7 +978,10 @@ impl FluidSolver {
                 _ => Precond::Dic,
             };
             let w = &mut self.work;
-            let res = pcg_with_work(&self.pmat, &self.prhs, &mut w.pc, tol, pre, &mut w.solver);
+            let res = match (&mut self.boxp, use_mg) {
+                (Some(b), true) => b.solve(&self.prhs, &mut w.pc, tol),
+                _ => pcg_with_work(&self.pmat, &self.prhs, &mut w.pc, tol, pre, &mut w.solver),
+            };
             let st = res.map_err(|e| FluidError::Solve {
                 step,
                 what: "pressure",

@@ -1,0 +1,803 @@
+//! The pressure equation on the structured box of cells: the symmetric 7-point matrix stored as a
+//! diagonal and one coupling per axis (`A(c, c + s_a)`, s_a the index stride of axis a), and CG
+//! preconditioned with the aggregation multigrid of [`crate::linsolve::Multigrid`] written for that
+//! storage.
+//!
+//! Same algorithm as `pcg_with(…, Precond::Multigrid)` on the compact active-cell matrix — 2 × 2 × 2
+//! aggregates, Galerkin coarse matrices, one forward Gauss–Seidel sweep before and one backward
+//! sweep after the coarse correction (scaled by the over-correction 1.6), a dense Cholesky solve on
+//! the coarsest level, the OpenFOAM-normalised residual — but without index gathers: the
+//! neighbours of cell c are at fixed offsets, so the matrix–vector products vectorise and the
+//! matrix takes 32 B per cell instead of 80 B per row. Inactive cells (solid, outside the fluid) are
+//! kept in the box as decoupled rows whose unknown stays exactly 0, so every sum over the box equals
+//! the sum over the active cells. Used when the pressure matrix couples only face neighbours
+//! (no periodic axis); [`BoxPcg::new`] returns `None` otherwise and the solver keeps the compact
+//! path.
+
+use crate::linsolve::{fail, DenseCholesky, SolveError, SolveStats, Stencil, Tolerance, NONE};
+
+/// One multigrid level: an `n[0] × n[1] × n[2]` box. Vectors over the box are stored with `pad`
+/// (= n[0] n[1]) zeros before and after the cells, so that the six neighbours of every cell can be
+/// read without bounds logic.
+#[derive(Debug, Clone)]
+struct Level {
+    n: [usize; 3],
+    len: usize,
+    pad: usize,
+    /// Diagonal (1 in inactive cells), unpadded.
+    diag: Vec<f64>,
+    /// 1/diag in active cells, 0 in inactive ones (so a sweep leaves them at 0), unpadded.
+    inv: Vec<f64>,
+    /// Per axis, padded: `c[a][pad + k]` = A(k, k + s_a); 0 where there is no such neighbour.
+    c: [Vec<f64>; 3],
+    /// 1 in active cells, 0 elsewhere, unpadded.
+    mask: Vec<f64>,
+    /// Per cell, the six couplings divided by the diagonal (0 in inactive cells), in the order
+    /// −x, +x, −y, +y, −z, +z: the Gauss–Seidel update is then x = b/d − Σ (c/d) x_nb, and its
+    /// loop-carried dependency (through the just-updated x neighbour) a single multiply-add.
+    sc: Vec<[f64; 6]>,
+    nactive: usize,
+    /// Cell ranges [k0, k1) along x that hold every active cell (per x-line of the box, its
+    /// first to last active cell): the kernels visit only these, so the solid part of the box
+    /// costs nothing.
+    lines: Vec<(usize, usize)>,
+    /// Coarse cell of every cell (all but the coarsest level).
+    agg: Vec<u32>,
+    /// Per cell, bit a set when its coordinate along a is odd (its +a neighbour is in the next
+    /// aggregate).
+    odd: Vec<u8>,
+}
+
+impl Level {
+    fn empty(n: [usize; 3]) -> Self {
+        let len = n[0] * n[1] * n[2];
+        let pad = (n[0] * n[1]).max(1);
+        let mut odd = vec![0u8; len];
+        for (k, o) in odd.iter_mut().enumerate() {
+            let q = [k % n[0], (k / n[0]) % n[1], k / (n[0] * n[1])];
+            *o = (q[0] & 1) as u8 | (((q[1] & 1) as u8) << 1) | (((q[2] & 1) as u8) << 2);
+        }
+        Level {
+            n,
+            len,
+            pad,
+            diag: vec![1.0; len],
+            inv: vec![0.0; len],
+            c: std::array::from_fn(|_| vec![0.0; len + 2 * pad]),
+            mask: vec![0.0; len],
+            sc: vec![[0.0; 6]; len],
+            nactive: 0,
+            lines: Vec::new(),
+            agg: Vec::new(),
+            odd,
+        }
+    }
+
+    fn vec(&self) -> Vec<f64> {
+        vec![0.0; self.len + 2 * self.pad]
+    }
+
+    fn strides(&self) -> [usize; 3] {
+        [1, self.n[0], self.pad]
+    }
+
+    /// The x-line ranges of the active cells (from `mask`) and their count.
+    fn set_lines(&mut self) {
+        let nx = self.n[0];
+        self.lines.clear();
+        for row in 0..self.n[1] * self.n[2] {
+            let base = row * nx;
+            let m = &self.mask[base..base + nx];
+            if let (Some(i0), Some(i1)) = (
+                m.iter().position(|&v| v != 0.0),
+                m.iter().rposition(|&v| v != 0.0),
+            ) {
+                self.lines.push((base + i0, base + i1 + 1));
+            }
+        }
+        self.nactive = self.mask.iter().filter(|&&m| m != 0.0).count();
+    }
+
+    /// y = A x over the cells of the lines (x padded, y padded; nothing else of y is written).
+    fn apply(&self, x: &[f64], y: &mut [f64]) {
+        let p = self.pad;
+        let [_, s1, s2] = self.strides();
+        for &(k0, k1) in &self.lines {
+            let (i0, i1) = (p + k0, p + k1);
+            let x0 = &x[i0..i1];
+            let (xe, xw) = (&x[i0 + 1..i1 + 1], &x[i0 - 1..i1 - 1]);
+            let (xn, xs) = (&x[i0 + s1..i1 + s1], &x[i0 - s1..i1 - s1]);
+            let (xt, xb) = (&x[i0 + s2..i1 + s2], &x[i0 - s2..i1 - s2]);
+            let (cx, cxw) = (&self.c[0][i0..i1], &self.c[0][i0 - 1..i1 - 1]);
+            let (cy, cys) = (&self.c[1][i0..i1], &self.c[1][i0 - s1..i1 - s1]);
+            let (cz, czb) = (&self.c[2][i0..i1], &self.c[2][i0 - s2..i1 - s2]);
+            let d = &self.diag[k0..k1];
+            let y = &mut y[i0..i1];
+            for k in 0..k1 - k0 {
+                y[k] = d[k] * x0[k]
+                    + cx[k] * xe[k]
+                    + cxw[k] * xw[k]
+                    + cy[k] * xn[k]
+                    + cys[k] * xs[k]
+                    + cz[k] * xt[k]
+                    + czb[k] * xb[k];
+            }
+        }
+    }
+
+    /// One Gauss–Seidel sweep in cell order (forward) or reverse order; b and x padded. The
+    /// just-updated x neighbour is carried in a register, so the loop-carried chain is one
+    /// multiply-add and one multiplication.
+    fn sweep(&self, b: &[f64], x: &mut [f64], forward: bool) {
+        let p = self.pad;
+        let [_, s1, s2] = self.strides();
+        let inv = &self.inv;
+        if forward {
+            for &(k0, k1) in &self.lines {
+                let mut xw = x[p + k0 - 1];
+                for k in k0..k1 {
+                    let i = p + k;
+                    let c = &self.sc[k];
+                    let o = b[i] * inv[k]
+                        - c[1] * x[i + 1]
+                        - c[3] * x[i + s1]
+                        - c[2] * x[i - s1]
+                        - c[5] * x[i + s2]
+                        - c[4] * x[i - s2];
+                    let v = o - c[0] * xw;
+                    x[i] = v;
+                    xw = v;
+                }
+            }
+        } else {
+            for &(k0, k1) in self.lines.iter().rev() {
+                let mut xe = x[p + k1];
+                for k in (k0..k1).rev() {
+                    let i = p + k;
+                    let c = &self.sc[k];
+                    let o = b[i] * inv[k]
+                        - c[0] * x[i - 1]
+                        - c[3] * x[i + s1]
+                        - c[2] * x[i - s1]
+                        - c[5] * x[i + s2]
+                        - c[4] * x[i - s2];
+                    let v = o - c[1] * xe;
+                    x[i] = v;
+                    xe = v;
+                }
+            }
+        }
+    }
+
+    /// Coarse dimensions (2 × 2 × 2 aggregation).
+    fn coarse_dims(&self) -> [usize; 3] {
+        std::array::from_fn(|a| self.n[a].div_ceil(2))
+    }
+
+    /// The aggregate map onto `coarse` and the coarse active mask.
+    fn aggregate(&mut self, coarse: &mut Level) {
+        let nc = coarse.n;
+        self.agg = (0..self.len)
+            .map(|k| {
+                let q = [
+                    k % self.n[0],
+                    (k / self.n[0]) % self.n[1],
+                    k / (self.n[0] * self.n[1]),
+                ];
+                (q[0] / 2 + nc[0] * (q[1] / 2 + nc[1] * (q[2] / 2))) as u32
+            })
+            .collect();
+        coarse.mask.iter_mut().for_each(|m| *m = 0.0);
+        for (&ag, &m) in self.agg.iter().zip(&self.mask) {
+            if m != 0.0 {
+                coarse.mask[ag as usize] = 1.0;
+            }
+        }
+        coarse.set_lines();
+    }
+
+    /// Galerkin product Pᵀ A P of this level into `coarse` (piecewise-constant P over the active
+    /// cells; inactive coarse cells get the identity row).
+    fn galerkin(&self, coarse: &mut Level) {
+        let pc = coarse.pad;
+        coarse.diag.iter_mut().for_each(|v| *v = 0.0);
+        coarse
+            .c
+            .iter_mut()
+            .for_each(|v| v.iter_mut().for_each(|x| *x = 0.0));
+        let p = self.pad;
+        for k in 0..self.len {
+            if self.mask[k] == 0.0 {
+                continue;
+            }
+            let ic = self.agg[k] as usize;
+            let mut d = self.diag[k];
+            for a in 0..3 {
+                let v = self.c[a][p + k];
+                if self.odd[k] >> a & 1 == 1 {
+                    // the +a neighbour lies in the next aggregate along a
+                    coarse.c[a][pc + ic] += v;
+                } else {
+                    d += 2.0 * v;
+                }
+            }
+            coarse.diag[ic] += d;
+        }
+        for (d, &m) in coarse.diag.iter_mut().zip(&coarse.mask) {
+            if m == 0.0 {
+                *d = 1.0;
+            }
+        }
+    }
+
+    fn refresh_inv(&mut self) {
+        for ((iv, &d), &m) in self.inv.iter_mut().zip(&self.diag).zip(&self.mask) {
+            *iv = if m != 0.0 && d != 0.0 { 1.0 / d } else { 0.0 };
+        }
+        let p = self.pad;
+        let [_, s1, s2] = self.strides();
+        let c = &self.c;
+        for (k, (sc, &iv)) in self.sc.iter_mut().zip(&self.inv).enumerate() {
+            let i = p + k;
+            *sc = [
+                c[0][i - 1] * iv,
+                c[0][i] * iv,
+                c[1][i - s1] * iv,
+                c[1][i] * iv,
+                c[2][i - s2] * iv,
+                c[2][i] * iv,
+            ];
+        }
+    }
+}
+
+/// The coarsest level's exact solve: dense Cholesky over its active cells.
+#[derive(Debug, Clone, Default)]
+struct Coarsest {
+    cells: Vec<u32>,
+    chol: DenseCholesky,
+    b: Vec<f64>,
+    x: Vec<f64>,
+}
+
+impl Coarsest {
+    fn factor(&mut self, l: &Level) {
+        self.cells = (0..l.len)
+            .filter(|&k| l.mask[k] != 0.0)
+            .map(|k| k as u32)
+            .collect();
+        let mut row = vec![NONE; l.len];
+        for (r, &k) in self.cells.iter().enumerate() {
+            row[k as usize] = r as u32;
+        }
+        let m = self.cells.len();
+        let mut s = Stencil::new(m);
+        let st = l.strides();
+        for (r, &k) in self.cells.iter().enumerate() {
+            let k = k as usize;
+            s.diag[r] = l.diag[k];
+            let mut q = 0;
+            for a in 0..3 {
+                let up = l.c[a][l.pad + k];
+                if up != 0.0 && k + st[a] < l.len && row[k + st[a]] != NONE {
+                    s.nb[r][q] = row[k + st[a]];
+                    s.coef[r][q] = up;
+                    q += 1;
+                }
+                if k >= st[a] {
+                    let dn = l.c[a][l.pad + k - st[a]];
+                    if dn != 0.0 && row[k - st[a]] != NONE {
+                        s.nb[r][q] = row[k - st[a]];
+                        s.coef[r][q] = dn;
+                        q += 1;
+                    }
+                }
+            }
+        }
+        self.chol.factor(&s);
+        self.b = vec![0.0; m];
+        self.x = vec![0.0; m];
+    }
+}
+
+/// CG with the box multigrid preconditioner for the pressure matrix of a fixed sparsity.
+#[derive(Debug, Clone)]
+pub struct BoxPcg {
+    levels: Vec<Level>,
+    /// Box cell of every compact row of the matrix given to [`BoxPcg::new`].
+    cells: Vec<u32>,
+    /// Per compact row and slot: the axis whose forward coupling the entry is, or 3 (no entry /
+    /// the backward coupling, which is the neighbour's forward one).
+    slots: Vec<[u8; 6]>,
+    coarsest: std::cell::RefCell<Coarsest>,
+    over: f64,
+    /// Row sums (0 in inactive cells), unpadded.
+    row_sums: Vec<f64>,
+    /// Per level but the coarsest: coarse right-hand side, coarse correction, fine residual.
+    scratch: std::cell::RefCell<Vec<[Vec<f64>; 3]>>,
+    /// Padded fine vectors: b, x, r, z, p, q.
+    vecs: [Vec<f64>; 6],
+}
+
+const SLOT_NONE: u8 = 3;
+
+impl BoxPcg {
+    /// The box form of `a` (compact rows over the active cells `cells`, ascending, of a grid of
+    /// `dims` cells), or `None` when `a` couples cells that are not face neighbours in the box
+    /// (a periodic axis) or is not symmetric.
+    pub fn new(a: &Stencil, cells: &[u32], dims: [usize; 3]) -> Option<Self> {
+        let mut fine = Level::empty(dims);
+        let st = fine.strides();
+        let ijk = |c: usize| {
+            [
+                c % dims[0],
+                (c / dims[0]) % dims[1],
+                c / (dims[0] * dims[1]),
+            ]
+        };
+        let mut slots = vec![[SLOT_NONE; 6]; a.len()];
+        for r in 0..a.len() {
+            let c = cells[r] as usize;
+            let qc = ijk(c);
+            for q in 0..6 {
+                let j = a.nb[r][q];
+                if j == NONE || j as usize == r {
+                    continue;
+                }
+                let cj = cells[j as usize] as usize;
+                let qj = ijk(cj);
+                let diff: Vec<usize> = (0..3).filter(|&d| qc[d] != qj[d]).collect();
+                if diff.len() != 1 {
+                    return None;
+                }
+                let d = diff[0];
+                if qj[d] == qc[d] + 1 {
+                    // symmetric: the neighbour's backward entry must be this one
+                    let back = (0..6).find(|&s| a.nb[j as usize][s] == r as u32)?;
+                    if a.coef[j as usize][back].to_bits() != a.coef[r][q].to_bits() {
+                        return None;
+                    }
+                    slots[r][q] = d as u8;
+                } else if qc[d] != qj[d] + 1 {
+                    return None; // not adjacent: a periodic wrap
+                }
+                debug_assert!(cj == c + st[d] || c == cj + st[d]);
+            }
+        }
+        for &c in cells {
+            fine.mask[c as usize] = 1.0;
+        }
+        fine.set_lines();
+        let mut levels = vec![fine];
+        while levels.last().map(|l| l.nactive > 64).unwrap_or(false) && levels.len() < 12 {
+            let cur = levels.last_mut().expect("a level");
+            let mut coarse = Level::empty(cur.coarse_dims());
+            cur.aggregate(&mut coarse);
+            if coarse.nactive * 2 > cur.nactive {
+                cur.agg.clear();
+                break; // coarsening stalls
+            }
+            levels.push(coarse);
+        }
+        let scratch = (0..levels.len() - 1)
+            .map(|l| [levels[l + 1].vec(), levels[l + 1].vec(), levels[l].vec()])
+            .collect();
+        let f = &levels[0];
+        let vecs = std::array::from_fn(|_| f.vec());
+        let mut s = BoxPcg {
+            row_sums: vec![0.0; f.len],
+            levels,
+            cells: cells.to_vec(),
+            slots,
+            coarsest: Default::default(),
+            over: 1.6,
+            scratch: std::cell::RefCell::new(scratch),
+            vecs,
+        };
+        s.refresh(a);
+        Some(s)
+    }
+
+    /// New coefficients of the matrix given to [`BoxPcg::new`] (same sparsity): the fine level,
+    /// the Galerkin hierarchy and the coarsest factorisation.
+    pub fn refresh(&mut self, a: &Stencil) {
+        let f = &mut self.levels[0];
+        let p = f.pad;
+        for (r, (&c, sl)) in self.cells.iter().zip(&self.slots).enumerate() {
+            let c = c as usize;
+            f.diag[c] = a.diag[r];
+            for q in 0..6 {
+                let s = sl[q] as usize;
+                if s < 3 {
+                    f.c[s][p + c] = a.coef[r][q];
+                }
+            }
+        }
+        for l in 0..self.levels.len() - 1 {
+            let (lo, hi) = self.levels.split_at_mut(l + 1);
+            lo[l].galerkin(&mut hi[0]);
+        }
+        for l in &mut self.levels {
+            l.refresh_inv();
+        }
+        let last = self.levels.last().expect("a level");
+        self.coarsest.borrow_mut().factor(last);
+        // row sums of the fine matrix
+        let f = &self.levels[0];
+        let st = f.strides();
+        for k in 0..f.len {
+            let mut s = f.diag[k];
+            for (a, &sa) in st.iter().enumerate() {
+                s += f.c[a][p + k] + f.c[a][p + k - sa];
+            }
+            self.row_sums[k] = s * f.mask[k];
+        }
+    }
+
+    fn vcycle(&self, l: usize, b: &[f64], x: &mut [f64], scratch: &mut [[Vec<f64>; 3]]) {
+        let lv = &self.levels[l];
+        let p = lv.pad;
+        x.iter_mut().for_each(|v| *v = 0.0);
+        if l + 1 == self.levels.len() {
+            let mut cs = self.coarsest.borrow_mut();
+            if cs.chol.ok {
+                let Coarsest {
+                    cells,
+                    chol,
+                    b: cb,
+                    x: cx,
+                } = &mut *cs;
+                for (v, &k) in cb.iter_mut().zip(cells.iter()) {
+                    *v = b[p + k as usize];
+                }
+                chol.solve(cb, cx);
+                for (&v, &k) in cx.iter().zip(cells.iter()) {
+                    x[p + k as usize] = v;
+                }
+            } else {
+                for _ in 0..10 {
+                    lv.sweep(b, x, true);
+                    lv.sweep(b, x, false);
+                }
+            }
+            return;
+        }
+        lv.sweep(b, x, true);
+        let ([bc, xc, ax], rest) = scratch
+            .split_first_mut()
+            .expect("multigrid scratch per level");
+        lv.apply(x, ax);
+        let pc = self.levels[l + 1].pad;
+        bc.iter_mut().for_each(|v| *v = 0.0);
+        for &(k0, k1) in &lv.lines {
+            for k in k0..k1 {
+                bc[pc + lv.agg[k] as usize] += b[p + k] - ax[p + k];
+            }
+        }
+        self.vcycle(l + 1, bc, xc, rest);
+        for &(k0, k1) in &lv.lines {
+            for k in k0..k1 {
+                x[p + k] += self.over * xc[pc + lv.agg[k] as usize] * lv.mask[k];
+            }
+        }
+        lv.sweep(b, x, false);
+    }
+
+    /// Solve A x = b (compact vectors over the rows given to [`BoxPcg::new`]; `x` holds the
+    /// initial guess), with the stopping rules and residual norm of the compact PCG.
+    pub fn solve(
+        &mut self,
+        b: &[f64],
+        x: &mut [f64],
+        tol: Tolerance,
+    ) -> Result<SolveStats, SolveError> {
+        let mut vecs = std::mem::take(&mut self.vecs);
+        let res = self.solve_inner(b, x, tol, &mut vecs);
+        self.vecs = vecs;
+        res
+    }
+
+    fn solve_inner(
+        &self,
+        bc: &[f64],
+        xc: &mut [f64],
+        tol: Tolerance,
+        vecs: &mut [Vec<f64>; 6],
+    ) -> Result<SolveStats, SolveError> {
+        let name = "PCG-MG";
+        let f = &self.levels[0];
+        let (n, p) = (f.len, f.pad);
+        let [b, x, r, z, pv, q] = vecs;
+        for (&c, (&bi, &xi)) in self.cells.iter().zip(bc.iter().zip(xc.iter())) {
+            b[p + c as usize] = bi;
+            x[p + c as usize] = xi;
+        }
+        let lines = &f.lines;
+        let dot = |u: &[f64], v: &[f64]| -> f64 {
+            let mut acc = [0.0f64; 4];
+            for &(k0, k1) in lines {
+                let (u, v) = (&u[p + k0..p + k1], &v[p + k0..p + k1]);
+                let (uc, vc) = (u.chunks_exact(4), v.chunks_exact(4));
+                let (ur, vr) = (uc.remainder(), vc.remainder());
+                for (a, b) in uc.zip(vc) {
+                    for l in 0..4 {
+                        acc[l] += a[l] * b[l];
+                    }
+                }
+                for (l, (a, b)) in ur.iter().zip(vr).enumerate() {
+                    acc[l] += a * b;
+                }
+            }
+            (acc[0] + acc[1]) + (acc[2] + acc[3])
+        };
+        f.apply(x, r);
+        let xm = x[p..p + n].iter().sum::<f64>() / f.nactive.max(1) as f64;
+        let mut nf = 1e-20;
+        for &(k0, k1) in lines {
+            for k in k0..k1 {
+                let axr = self.row_sums[k] * xm;
+                nf += (r[p + k] - axr).abs() + (b[p + k] - axr).abs();
+                r[p + k] = b[p + k] - r[p + k];
+            }
+        }
+        let sum_abs = |v: &[f64]| {
+            lines
+                .iter()
+                .map(|&(k0, k1)| v[p + k0..p + k1].iter().map(|x| x.abs()).sum::<f64>())
+                .sum::<f64>()
+        };
+        let mut sa = sum_abs(r);
+        let mut res = sa / nf;
+        let mut history = vec![res];
+        let r0 = res;
+        let done = |res: f64, sa: f64| {
+            (res <= tol.tol || res <= tol.rel_tol * r0)
+                && tol.abs_sum_tol.map(|t| sa <= t).unwrap_or(true)
+        };
+        let gather = |x: &[f64], xc: &mut [f64]| {
+            for (&c, xo) in self.cells.iter().zip(xc.iter_mut()) {
+                *xo = x[p + c as usize];
+            }
+        };
+        if done(res, sa) {
+            gather(x, xc);
+            return Ok(SolveStats {
+                iterations: 0,
+                initial_residual: r0,
+                final_residual: res,
+                history,
+            });
+        }
+        let mut scratch = self.scratch.borrow_mut();
+        let mut rho_old = 1.0;
+        for it in 1..=tol.max_iter {
+            self.vcycle(0, r, z, &mut scratch);
+            let rho = dot(r, z);
+            if it == 1 {
+                pv.copy_from_slice(z);
+            } else {
+                let beta = rho / rho_old;
+                for &(k0, k1) in lines {
+                    for k in p + k0..p + k1 {
+                        pv[k] = z[k] + beta * pv[k];
+                    }
+                }
+            }
+            f.apply(pv, q);
+            let pq = dot(pv, q);
+            if pq == 0.0 || !pq.is_finite() {
+                gather(x, xc);
+                return Err(fail(name, it, tol.tol, history));
+            }
+            let alpha = rho / pq;
+            let mut acc = [0.0f64; 4];
+            for &(k0, k1) in lines {
+                for k in p + k0..p + k1 {
+                    x[k] += alpha * pv[k];
+                    r[k] -= alpha * q[k];
+                    acc[k & 3] += r[k].abs();
+                }
+            }
+            sa = (acc[0] + acc[1]) + (acc[2] + acc[3]);
+            rho_old = rho;
+            res = sa / nf;
+            history.push(res);
+            if !res.is_finite() {
+                gather(x, xc);
+                return Err(fail(name, it, tol.tol, history));
+            }
+            if done(res, sa) {
+                gather(x, xc);
+                return Ok(SolveStats {
+                    iterations: it,
+                    initial_residual: r0,
+                    final_residual: res,
+                    history,
+                });
+            }
+        }
+        gather(x, xc);
+        Err(fail(name, tol.max_iter, tol.tol, history))
+    }
+
+    /// Number of multigrid levels.
+    pub fn n_levels(&self) -> usize {
+        self.levels.len()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::linsolve::{pcg_with, Multigrid, Precond};
+
+    const DIMS: [usize; 3] = [12, 7, 5];
+
+    /// A duct-and-pipe pattern: every cell for i < 8, only the 3 × 3 centre cells beyond.
+    fn active(q: [usize; 3]) -> bool {
+        q[0] < 8 || ((2..5).contains(&q[1]) && (1..4).contains(&q[2]))
+    }
+
+    /// The compact form the fluid solver builds: rows over the active cells (ascending), face
+    /// couplings −w (w varying over [0.2, 5.2]), an outlet-like anchor on the last x column.
+    fn matrix(seed: u64) -> (Stencil, Vec<u32>, Vec<[u32; 3]>) {
+        let [nx, ny, nz] = DIMS;
+        let ijk = |c: usize| [c % nx, (c / nx) % ny, c / (nx * ny)];
+        let cells: Vec<u32> = (0..nx * ny * nz)
+            .filter(|&c| active(ijk(c)))
+            .map(|c| c as u32)
+            .collect();
+        let mut row = vec![NONE; nx * ny * nz];
+        for (r, &c) in cells.iter().enumerate() {
+            row[c as usize] = r as u32;
+        }
+        // symmetric face weight of the face between c and c + s_a
+        let w = |c: usize, a: usize| {
+            let h = (c as u64 * 3 + a as u64 + seed)
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            0.2 + 5.0 * ((h >> 11) as f64 / (1u64 << 53) as f64)
+        };
+        let st = [1, nx, nx * ny];
+        let mut a = Stencil::new(cells.len());
+        for (r, &c) in cells.iter().enumerate() {
+            let c = c as usize;
+            let q = ijk(c);
+            let mut ns = 0;
+            let mut d = if q[0] + 1 == nx { 2.0 * w(c, 0) } else { 0.0 };
+            for ax in 0..3 {
+                let lims = [q[ax] > 0, q[ax] + 1 < DIMS[ax]];
+                for (side, ok) in lims.into_iter().enumerate() {
+                    if !ok {
+                        continue;
+                    }
+                    let (cn, face) = if side == 0 {
+                        (c - st[ax], c - st[ax])
+                    } else {
+                        (c + st[ax], c)
+                    };
+                    if row[cn] == NONE {
+                        continue;
+                    }
+                    let v = w(face, ax);
+                    a.nb[r][ns] = row[cn];
+                    a.coef[r][ns] = -v;
+                    d += v;
+                    ns += 1;
+                }
+            }
+            a.diag[r] = d;
+        }
+        a.finalize();
+        let coords = cells
+            .iter()
+            .map(|&c| {
+                let q = ijk(c as usize);
+                [q[0] as u32, q[1] as u32, q[2] as u32]
+            })
+            .collect();
+        (a, cells, coords)
+    }
+
+    fn rhs(n: usize) -> Vec<f64> {
+        (0..n).map(|i| ((i * 7) % 13) as f64 - 6.0).collect()
+    }
+
+    fn tol(t: f64) -> Tolerance {
+        Tolerance {
+            tol: t,
+            rel_tol: 0.0,
+            max_iter: 200,
+            abs_sum_tol: None,
+        }
+    }
+
+    #[test]
+    fn box_pcg_matches_the_compact_multigrid_pcg_on_a_duct_and_pipe_with_variable_coefficients() {
+        let (a, cells, coords) = matrix(1);
+        let b = rhs(a.len());
+        let mg = Multigrid::new(&a, &coords, DIMS);
+        let mut xc = vec![0.0; a.len()];
+        let sc = pcg_with(&a, &b, &mut xc, tol(1e-13), Precond::Multigrid(&mg)).unwrap();
+        let mut bp = BoxPcg::new(&a, &cells, DIMS).expect("face couplings only");
+        assert!(bp.n_levels() >= 2);
+        let mut xb = vec![0.0; a.len()];
+        let sb = bp.solve(&b, &mut xb, tol(1e-13)).unwrap();
+        // the same preconditioner up to round-off: the same iterations, the same residual path
+        assert!(
+            sb.iterations.abs_diff(sc.iterations) <= 1,
+            "box {} vs compact {} iterations",
+            sb.iterations,
+            sc.iterations
+        );
+        assert!((sb.initial_residual - sc.initial_residual).abs() <= 1e-12 * sc.initial_residual);
+        let scale = xc.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        let err = xc
+            .iter()
+            .zip(&xb)
+            .fold(0.0f64, |m, (p, q)| m.max((p - q).abs()));
+        assert!(
+            err <= 1e-10 * scale,
+            "max |x_box − x_compact| = {err:e} (scale {scale:e})"
+        );
+        // and it solves the system: A x = b to the tolerance
+        let mut ax = vec![0.0; a.len()];
+        a.apply(&xb, &mut ax);
+        let res: f64 = ax.iter().zip(&b).map(|(p, q)| (p - q).abs()).sum();
+        let bsum: f64 = b.iter().map(|v| v.abs()).sum();
+        assert!(res <= 1e-10 * bsum, "Σ|Ax − b| = {res:e}");
+    }
+
+    #[test]
+    fn refreshed_box_hierarchy_solves_bitwise_as_a_new_one() {
+        let (a1, cells, _) = matrix(1);
+        let (a2, _, _) = matrix(9);
+        let b = rhs(a1.len());
+        let mut refreshed = BoxPcg::new(&a1, &cells, DIMS).unwrap();
+        refreshed.refresh(&a2);
+        let mut fresh = BoxPcg::new(&a2, &cells, DIMS).unwrap();
+        let (mut x1, mut x2) = (vec![0.0; b.len()], vec![0.0; b.len()]);
+        let s1 = refreshed.solve(&b, &mut x1, tol(1e-12)).unwrap();
+        let s2 = fresh.solve(&b, &mut x2, tol(1e-12)).unwrap();
+        assert_eq!(s1.iterations, s2.iterations);
+        assert!(x1.iter().zip(&x2).all(|(p, q)| p.to_bits() == q.to_bits()));
+    }
+
+    #[test]
+    fn box_form_is_refused_for_periodic_or_asymmetric_couplings() {
+        // a coupling between cells that are not face neighbours, as a periodic wrap makes: the
+        // two ends (i = 0 and i = 7) of the first x-line
+        let (mut a, cells, _) = matrix(1);
+        let (first, last) = (0usize, 7usize);
+        assert_eq!((cells[first], cells[last]), (0, 7));
+        let free = |a: &Stencil, r: usize| (0..6).find(|&q| a.nb[r][q] == r as u32).unwrap();
+        let (qf, ql) = (free(&a, first), free(&a, last));
+        a.nb[first][qf] = last as u32;
+        a.coef[first][qf] = -1.0;
+        a.nb[last][ql] = first as u32;
+        a.coef[last][ql] = -1.0;
+        assert!(BoxPcg::new(&a, &cells, DIMS).is_none());
+        // an asymmetric entry
+        let (mut a, cells, _) = matrix(1);
+        a.coef[0][0] *= 1.5;
+        assert!(BoxPcg::new(&a, &cells, DIMS).is_none());
+    }
+
+    #[test]
+    fn box_pcg_reports_non_convergence_with_its_history() {
+        let (a, cells, _) = matrix(1);
+        let b = rhs(a.len());
+        let mut bp = BoxPcg::new(&a, &cells, DIMS).unwrap();
+        let mut x = vec![0.0; a.len()];
+        let t = Tolerance {
+            tol: 1e-300,
+            rel_tol: 0.0,
+            max_iter: 3,
+            abs_sum_tol: None,
+        };
+        let e = bp.solve(&b, &mut x, t).unwrap_err();
+        assert_eq!(e.iterations, 3);
+        assert_eq!(e.history.len(), 4);
+        assert!(e.history[3] < e.history[0]);
+    }
+}
