@@ -4,8 +4,8 @@
 //! storage.
 //!
 //! Same algorithm as `pcg_with(…, Precond::Multigrid)` on the compact active-cell matrix — 2 × 2 × 2
-//! aggregates, Galerkin coarse matrices, one forward Gauss–Seidel sweep before and one backward
-//! sweep after the coarse correction (scaled by the over-correction 1.6), a dense Cholesky solve on
+//! aggregates, Galerkin coarse matrices, forward Gauss–Seidel sweeps before and backward sweeps
+//! after the coarse correction (scaled by the over-correction), a dense Cholesky solve on
 //! the coarsest level, the OpenFOAM-normalised residual — but without index gathers: the
 //! neighbours of cell c are at fixed offsets, so the matrix–vector products vectorise and the
 //! matrix takes 32 B per cell instead of 80 B per row. Inactive cells (solid, outside the fluid) are
@@ -14,7 +14,10 @@
 //! (no periodic axis); [`BoxPcg::new`] returns `None` otherwise and the solver keeps the compact
 //! path.
 
-use crate::linsolve::{fail, DenseCholesky, SolveError, SolveStats, Stencil, Tolerance, NONE};
+use crate::linsolve::{
+    fail, DenseCholesky, SolveError, SolveStats, Stencil, Tolerance, MG_OVER_CORRECTION, MG_SWEEPS,
+    NONE,
+};
 
 /// One multigrid level: an `n[0] × n[1] × n[2]` box. Vectors over the box are stored with `pad`
 /// (= n[0] n[1]) zeros before and after the cells, so that the six neighbours of every cell can be
@@ -390,7 +393,7 @@ impl BoxPcg {
             cells: cells.to_vec(),
             slots,
             coarsest: Default::default(),
-            over: 1.6,
+            over: MG_OVER_CORRECTION,
             scratch: std::cell::RefCell::new(scratch),
             vecs,
         };
@@ -462,7 +465,9 @@ impl BoxPcg {
             }
             return;
         }
-        lv.sweep(b, x, true);
+        for _ in 0..MG_SWEEPS {
+            lv.sweep(b, x, true);
+        }
         let ([bc, xc, ax], rest) = scratch
             .split_first_mut()
             .expect("multigrid scratch per level");
@@ -480,7 +485,9 @@ impl BoxPcg {
                 x[p + k] += self.over * xc[pc + lv.agg[k] as usize] * lv.mask[k];
             }
         }
-        lv.sweep(b, x, false);
+        for _ in 0..MG_SWEEPS {
+            lv.sweep(b, x, false);
+        }
     }
 
     /// Solve A x = b (compact vectors over the rows given to [`BoxPcg::new`]; `x` holds the

@@ -498,10 +498,10 @@ mod tests {
 
 /// Aggregation multigrid preconditioner for a symmetric stencil on a structured grid:
 /// 2 × 2 × 2 cell blocks are aggregated (piecewise-constant prolongation P), coarse matrices are
-/// the Galerkin products Pᵀ A P (again ≤ 7-point), smoothing is one forward Gauss–Seidel sweep
-/// before and one backward sweep after the coarse correction (so the V-cycle is symmetric and
-/// usable inside CG); the coarse correction is scaled by `over` (over-correction of unsmoothed
-/// aggregation). The coarsest level (≤ 64 rows) is solved exactly with a dense Cholesky
+/// the Galerkin products Pᵀ A P (again ≤ 7-point), smoothing is [`MG_SWEEPS`] forward Gauss–Seidel
+/// sweeps before and as many backward sweeps after the coarse correction (so the V-cycle is
+/// symmetric and usable inside CG); the coarse correction is scaled by `over` =
+/// [`MG_OVER_CORRECTION`] (over-correction of unsmoothed aggregation). The coarsest level (≤ 64 rows) is solved exactly with a dense Cholesky
 /// factorisation (10 symmetric Gauss–Seidel sweep pairs if it is not numerically SPD): with only
 /// an outlet anchoring the pressure, sweeps there leave the smoothest mode largely unresolved and
 /// CG then needs several extra iterations per solve.
@@ -518,6 +518,15 @@ pub struct Multigrid {
     /// Per level but the coarsest: coarse right-hand side and coarse correction.
     scratch: std::cell::RefCell<Vec<[Vec<f64>; 2]>>,
 }
+
+/// Gauss–Seidel sweeps before (forward) and after (backward) the coarse correction of the
+/// multigrid V-cycle, and the over-correction factor of the coarse correction. Two sweeps and
+/// 1.8 instead of one and 1.6: on the orifice grid with a moving solid fraction the pressure CG
+/// needs 7.4 instead of 12.6 iterations per step (both correctors) and the step is ≈ 10 % faster;
+/// the single-phase step ≈ 5 % (docs/performance.md, 2026-12-17). The cycle stays symmetric
+/// (the post-smoother is the adjoint of the pre-smoother), as CG requires.
+pub(crate) const MG_SWEEPS: usize = 2;
+pub(crate) const MG_OVER_CORRECTION: f64 = 1.8;
 
 const GAL_DIAG: u8 = 6;
 const GAL_SKIP: u8 = 7;
@@ -629,7 +638,7 @@ impl Multigrid {
             gal,
             inv,
             coarse,
-            over: 1.6,
+            over: MG_OVER_CORRECTION,
             scratch: std::cell::RefCell::new(scratch),
         }
     }
@@ -686,7 +695,9 @@ impl Multigrid {
             }
             return;
         }
-        gs_sweep(a, inv, b, x, true);
+        for _ in 0..MG_SWEEPS {
+            gs_sweep(a, inv, b, x, true);
+        }
         let ([bc, xc], rest) = scratch
             .split_first_mut()
             .expect("multigrid scratch per level");
@@ -707,7 +718,9 @@ impl Multigrid {
         for (xi, &ag) in x.iter_mut().zip(agg) {
             *xi += self.over * xc[ag as usize];
         }
-        gs_sweep(a, inv, b, x, false);
+        for _ in 0..MG_SWEEPS {
+            gs_sweep(a, inv, b, x, false);
+        }
     }
 
     /// z = M⁻¹ r (one V-cycle).
