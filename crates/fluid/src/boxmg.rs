@@ -7,10 +7,11 @@
 //! aggregates, Galerkin coarse matrices, forward Gauss–Seidel sweeps before and backward sweeps
 //! after the coarse correction (scaled by the over-correction), a dense Cholesky solve on
 //! the coarsest level, the OpenFOAM-normalised residual — but without index gathers: the
-//! neighbours of cell c are at fixed offsets, so the matrix–vector products vectorise and the
-//! matrix takes 32 B per cell instead of 80 B per row. Inactive cells (solid, outside the fluid) are
-//! kept in the box as decoupled rows whose unknown stays exactly 0, so every sum over the box equals
-//! the sum over the active cells. Used when the pressure matrix couples only face neighbours
+//! neighbours of cell c are at fixed offsets, so the matrix–vector products vectorise and need no
+//! index table (32 B of matrix per cell; the sweeps read a second copy of the couplings divided by
+//! the diagonal). Inactive cells (solid, outside the fluid) are kept in the box as decoupled rows
+//! whose unknown stays exactly 0, so they add nothing to any sum; the kernels skip the part of each
+//! x-line outside its first and last active cell. Used when the pressure matrix couples only face neighbours
 //! (no periodic axis); [`BoxPcg::new`] returns `None` otherwise and the solver keeps the compact
 //! path.
 
