@@ -558,10 +558,7 @@ impl BoxPcg {
         let mut res = sa / nf;
         let mut history = vec![res];
         let r0 = res;
-        let done = |res: f64, sa: f64| {
-            (res <= tol.tol || res <= tol.rel_tol * r0)
-                && tol.abs_sum_tol.map(|t| sa <= t).unwrap_or(true)
-        };
+        let done = |res: f64, sa: f64| tol.met(res, sa, r0);
         let gather = |x: &[f64], xc: &mut [f64]| {
             for (&c, xo) in self.cells.iter().zip(xc.iter_mut()) {
                 *xo = x[p + c as usize];

@@ -159,6 +159,15 @@ pub struct Tolerance {
     pub abs_sum_tol: Option<f64>,
 }
 
+impl Tolerance {
+    /// Whether a CG iterate with normalised residual `res` and plain residual sum `sa` (initial
+    /// normalised residual `r0`) has converged.
+    pub(crate) fn met(&self, res: f64, sa: f64, r0: f64) -> bool {
+        (res <= self.tol || res <= self.rel_tol * r0)
+            && self.abs_sum_tol.map(|t| sa <= t).unwrap_or(true)
+    }
+}
+
 /// Scratch vectors of the solvers, kept between solves so that a time step allocates nothing.
 #[derive(Debug, Clone, Default)]
 pub struct Work {
@@ -887,10 +896,7 @@ fn pcg_generic<F: FnMut(&[f64], &mut [f64])>(
     let mut res = sa / nf;
     let mut history = vec![res];
     let r0 = res;
-    let done = |res: f64, sa: f64| {
-        (res <= tol.tol || res <= tol.rel_tol * r0)
-            && tol.abs_sum_tol.map(|t| sa <= t).unwrap_or(true)
-    };
+    let done = |res: f64, sa: f64| tol.met(res, sa, r0);
     if done(res, sa) {
         return Ok(SolveStats {
             iterations: 0,
