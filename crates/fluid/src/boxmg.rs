@@ -20,6 +20,11 @@ use crate::linsolve::{
     NONE,
 };
 
+/// (i, j, k) of box cell `k` in a box of `n` cells (x fastest, as [`crate::grid::Grid::cell_ijk`]).
+fn coords(n: [usize; 3], k: usize) -> [usize; 3] {
+    [k % n[0], (k / n[0]) % n[1], k / (n[0] * n[1])]
+}
+
 /// One multigrid level: an `n[0] × n[1] × n[2]` box. Vectors over the box are stored with `pad`
 /// (= n[0] n[1]) zeros before and after the cells, so that the six neighbours of every cell can be
 /// read without bounds logic.
@@ -58,7 +63,7 @@ impl Level {
         let pad = (n[0] * n[1]).max(1);
         let mut odd = vec![0u8; len];
         for (k, o) in odd.iter_mut().enumerate() {
-            let q = [k % n[0], (k / n[0]) % n[1], k / (n[0] * n[1])];
+            let q = coords(n, k);
             *o = (q[0] & 1) as u8 | (((q[1] & 1) as u8) << 1) | (((q[2] & 1) as u8) << 2);
         }
         Level {
@@ -130,8 +135,8 @@ impl Level {
     }
 
     /// One Gauss–Seidel sweep in cell order (forward) or reverse order; b and x padded. The
-    /// just-updated x neighbour is carried in a register, so the loop-carried chain is one
-    /// multiply-add and one multiplication.
+    /// just-updated x neighbour is carried in a register and the couplings are pre-divided by the
+    /// diagonal (`sc`), so the loop-carried chain is one multiply-add.
     fn sweep(&self, b: &[f64], x: &mut [f64], forward: bool) {
         let p = self.pad;
         let [_, s1, s2] = self.strides();
@@ -183,11 +188,7 @@ impl Level {
         let nc = coarse.n;
         self.agg = (0..self.len)
             .map(|k| {
-                let q = [
-                    k % self.n[0],
-                    (k / self.n[0]) % self.n[1],
-                    k / (self.n[0] * self.n[1]),
-                ];
+                let q = coords(self.n, k);
                 (q[0] / 2 + nc[0] * (q[1] / 2 + nc[1] * (q[2] / 2))) as u32
             })
             .collect();
@@ -255,52 +256,72 @@ impl Level {
     }
 }
 
-/// The coarsest level's exact solve: dense Cholesky over its active cells.
-#[derive(Debug, Clone, Default)]
+/// The coarsest level's exact solve: dense Cholesky over its active cells. The compact matrix's
+/// sparsity (every face-neighbour pair of active cells) is set once; each factorisation copies the
+/// level's current values into it.
+#[derive(Debug, Clone)]
 struct Coarsest {
     cells: Vec<u32>,
+    s: Stencil,
+    /// Per compact row and slot: (axis, padded index into the level's `c[axis]`) of the entry.
+    src: Vec<[(usize, usize); 6]>,
     chol: DenseCholesky,
     b: Vec<f64>,
     x: Vec<f64>,
 }
 
 impl Coarsest {
-    fn factor(&mut self, l: &Level) {
-        self.cells = (0..l.len)
+    fn new(l: &Level) -> Self {
+        let cells: Vec<u32> = (0..l.len)
             .filter(|&k| l.mask[k] != 0.0)
             .map(|k| k as u32)
             .collect();
         let mut row = vec![NONE; l.len];
-        for (r, &k) in self.cells.iter().enumerate() {
+        for (r, &k) in cells.iter().enumerate() {
             row[k as usize] = r as u32;
         }
-        let m = self.cells.len();
+        let m = cells.len();
         let mut s = Stencil::new(m);
+        let mut src = vec![[(0, 0); 6]; m];
         let st = l.strides();
-        for (r, &k) in self.cells.iter().enumerate() {
+        for (r, &k) in cells.iter().enumerate() {
             let k = k as usize;
-            s.diag[r] = l.diag[k];
             let mut q = 0;
             for a in 0..3 {
-                let up = l.c[a][l.pad + k];
-                if up != 0.0 && k + st[a] < l.len && row[k + st[a]] != NONE {
+                // the +a neighbour (coupling stored at k) and the −a one (stored at k − s_a)
+                if k + st[a] < l.len && row[k + st[a]] != NONE {
                     s.nb[r][q] = row[k + st[a]];
-                    s.coef[r][q] = up;
+                    src[r][q] = (a, l.pad + k);
                     q += 1;
                 }
-                if k >= st[a] {
-                    let dn = l.c[a][l.pad + k - st[a]];
-                    if dn != 0.0 && row[k - st[a]] != NONE {
-                        s.nb[r][q] = row[k - st[a]];
-                        s.coef[r][q] = dn;
-                        q += 1;
-                    }
+                if k >= st[a] && row[k - st[a]] != NONE {
+                    s.nb[r][q] = row[k - st[a]];
+                    src[r][q] = (a, l.pad + k - st[a]);
+                    q += 1;
                 }
             }
         }
-        self.chol.factor(&s);
-        self.b = vec![0.0; m];
-        self.x = vec![0.0; m];
+        Coarsest {
+            cells,
+            s,
+            src,
+            chol: DenseCholesky::default(),
+            b: vec![0.0; m],
+            x: vec![0.0; m],
+        }
+    }
+
+    fn factor(&mut self, l: &Level) {
+        for (r, &k) in self.cells.iter().enumerate() {
+            self.s.diag[r] = l.diag[k as usize];
+            for q in 0..6 {
+                if self.s.nb[r][q] != NONE {
+                    let (a, i) = self.src[r][q];
+                    self.s.coef[r][q] = l.c[a][i];
+                }
+            }
+        }
+        self.chol.factor(&self.s);
     }
 }
 
@@ -314,7 +335,6 @@ pub struct BoxPcg {
     /// the backward coupling, which is the neighbour's forward one).
     slots: Vec<[u8; 6]>,
     coarsest: std::cell::RefCell<Coarsest>,
-    over: f64,
     /// Row sums (0 in inactive cells), unpadded.
     row_sums: Vec<f64>,
     /// Per level but the coarsest: coarse right-hand side, coarse correction, fine residual.
@@ -332,13 +352,7 @@ impl BoxPcg {
     pub fn new(a: &Stencil, cells: &[u32], dims: [usize; 3]) -> Option<Self> {
         let mut fine = Level::empty(dims);
         let st = fine.strides();
-        let ijk = |c: usize| {
-            [
-                c % dims[0],
-                (c / dims[0]) % dims[1],
-                c / (dims[0] * dims[1]),
-            ]
-        };
+        let ijk = |c: usize| coords(dims, c);
         let mut slots = vec![[SLOT_NONE; 6]; a.len()];
         for r in 0..a.len() {
             let c = cells[r] as usize;
@@ -387,14 +401,14 @@ impl BoxPcg {
             .map(|l| [levels[l + 1].vec(), levels[l + 1].vec(), levels[l].vec()])
             .collect();
         let f = &levels[0];
+        let coarsest = Coarsest::new(levels.last().expect("a level"));
         let vecs = std::array::from_fn(|_| f.vec());
         let mut s = BoxPcg {
             row_sums: vec![0.0; f.len],
             levels,
             cells: cells.to_vec(),
             slots,
-            coarsest: Default::default(),
-            over: MG_OVER_CORRECTION,
+            coarsest: std::cell::RefCell::new(coarsest),
             scratch: std::cell::RefCell::new(scratch),
             vecs,
         };
@@ -450,6 +464,7 @@ impl BoxPcg {
                     chol,
                     b: cb,
                     x: cx,
+                    ..
                 } = &mut *cs;
                 for (v, &k) in cb.iter_mut().zip(cells.iter()) {
                     *v = b[p + k as usize];
@@ -483,7 +498,7 @@ impl BoxPcg {
         self.vcycle(l + 1, bc, xc, rest);
         for &(k0, k1) in &lv.lines {
             for k in k0..k1 {
-                x[p + k] += self.over * xc[pc + lv.agg[k] as usize] * lv.mask[k];
+                x[p + k] += MG_OVER_CORRECTION * xc[pc + lv.agg[k] as usize] * lv.mask[k];
             }
         }
         for _ in 0..MG_SWEEPS {

@@ -507,11 +507,11 @@ mod tests {
 
 /// Aggregation multigrid preconditioner for a symmetric stencil on a structured grid:
 /// 2 × 2 × 2 cell blocks are aggregated (piecewise-constant prolongation P), coarse matrices are
-/// the Galerkin products Pᵀ A P (again ≤ 7-point), smoothing is [`MG_SWEEPS`] forward Gauss–Seidel
-/// sweeps before and as many backward sweeps after the coarse correction (so the V-cycle is
-/// symmetric and usable inside CG); the coarse correction is scaled by `over` =
-/// [`MG_OVER_CORRECTION`] (over-correction of unsmoothed aggregation). The coarsest level (≤ 64 rows) is solved exactly with a dense Cholesky
-/// factorisation (10 symmetric Gauss–Seidel sweep pairs if it is not numerically SPD): with only
+/// the Galerkin products Pᵀ A P (again ≤ 7-point), smoothing is [`MG_SWEEPS`] forward
+/// Gauss–Seidel sweeps before and as many backward sweeps after the coarse correction (so the
+/// V-cycle is symmetric and usable inside CG); the coarse correction is scaled by `over` =
+/// [`MG_OVER_CORRECTION`] (over-correction of unsmoothed aggregation). The coarsest level
+/// (≤ 64 rows) is solved exactly with a dense Cholesky factorisation (10 symmetric Gauss–Seidel sweep pairs if it is not numerically SPD): with only
 /// an outlet anchoring the pressure, sweeps there leave the smoothest mode largely unresolved and
 /// CG then needs several extra iterations per solve.
 pub struct Multigrid {
@@ -530,10 +530,10 @@ pub struct Multigrid {
 
 /// Gauss–Seidel sweeps before (forward) and after (backward) the coarse correction of the
 /// multigrid V-cycle, and the over-correction factor of the coarse correction. Two sweeps and
-/// 1.8 instead of one and 1.6: on the orifice grid with a moving solid fraction the pressure CG
-/// needs 7.4 instead of 12.6 iterations per step (both correctors) and the step is ≈ 10 % faster;
-/// the single-phase step ≈ 5 % (docs/performance.md, 2026-12-17). The cycle stays symmetric
-/// (the post-smoother is the adjoint of the pre-smoother), as CG requires.
+/// 1.8 instead of one and 1.6: `jamflow bench cfd --grid orifice` needs 7.33 instead of 12.32
+/// pressure CG iterations per step (both correctors) with a moving solid fraction, 2.34 instead
+/// of 3.75 in single phase (docs/performance.md, 2026-12-17). The cycle stays symmetric (the
+/// post-smoother is the adjoint of the pre-smoother), as CG requires.
 pub(crate) const MG_SWEEPS: usize = 2;
 pub(crate) const MG_OVER_CORRECTION: f64 = 1.8;
 

@@ -183,11 +183,16 @@ pub struct FluidSolver {
     /// Fixed faces on the domain boundary: (axis, face, +1 inflow side low / −1 high).
     fixed_bnd: Vec<(u8, u32, bool)>,
     prows: Vec<PRow>,
-    mg: Option<Multigrid>,
-    /// The pressure solve on the structured box (no periodic axis); tried once.
-    boxp: Option<BoxPcg>,
-    box_tried: bool,
+    /// The multigrid of the pressure CG, built at the first step that uses it.
+    pmg: Option<PressureMg>,
     work: StepWork,
+}
+
+/// The pressure CG's multigrid: on box storage when the pressure matrix couples only face
+/// neighbours (no periodic axis), else on the compact active-cell stencil.
+enum PressureMg {
+    Structured(Box<BoxPcg>),
+    Compact(Multigrid),
 }
 
 /// Normal pressure gradient at face `f` of `fs` (cell spacing `h` along the face normal).
@@ -502,9 +507,7 @@ impl FluidSolver {
             oa: Default::default(),
             fixed_bnd: Vec::new(),
             prows: Vec::new(),
-            mg: None,
-            boxp: None,
-            box_tried: false,
+            pmg: None,
             work: StepWork::default(),
         };
         solver.build_plans();
@@ -933,16 +936,16 @@ impl FluidSolver {
             crate::config::PressurePreconditioner::Multigrid
         );
         if use_mg {
-            if let Some(b) = &mut self.boxp {
-                b.refresh(&self.pmat);
-            } else if !self.box_tried {
-                self.box_tried = true;
-                self.boxp = BoxPcg::new(&self.pmat, &self.pcells, grid.n);
-            }
-            if self.boxp.is_none() {
-                match &mut self.mg {
-                    Some(m) => m.refresh(&self.pmat),
-                    None => self.mg = Some(Multigrid::new(&self.pmat, &self.pcoords, grid.n)),
+            match &mut self.pmg {
+                Some(PressureMg::Structured(b)) => b.refresh(&self.pmat),
+                Some(PressureMg::Compact(m)) => m.refresh(&self.pmat),
+                None => {
+                    self.pmg = Some(match BoxPcg::new(&self.pmat, &self.pcells, grid.n) {
+                        Some(b) => PressureMg::Structured(Box::new(b)),
+                        None => {
+                            PressureMg::Compact(Multigrid::new(&self.pmat, &self.pcoords, grid.n))
+                        }
+                    })
                 }
             }
         }
@@ -973,14 +976,14 @@ impl FluidSolver {
                 max_iter: nm.p_max_iter,
                 abs_sum_tol,
             };
-            let pre = match (&self.mg, use_mg) {
-                (Some(m), true) => Precond::Multigrid(m),
-                _ => Precond::Dic,
-            };
             let w = &mut self.work;
-            let res = match (&mut self.boxp, use_mg) {
-                (Some(b), true) => b.solve(&self.prhs, &mut w.pc, tol),
-                _ => pcg_with_work(&self.pmat, &self.prhs, &mut w.pc, tol, pre, &mut w.solver),
+            let (a, b) = (&self.pmat, &self.prhs);
+            let res = match (&mut self.pmg, use_mg) {
+                (Some(PressureMg::Structured(m)), true) => m.solve(b, &mut w.pc, tol),
+                (Some(PressureMg::Compact(m)), true) => {
+                    pcg_with_work(a, b, &mut w.pc, tol, Precond::Multigrid(m), &mut w.solver)
+                }
+                _ => pcg_with_work(a, b, &mut w.pc, tol, Precond::Dic, &mut w.solver),
             };
             let st = res.map_err(|e| FluidError::Solve {
                 step,
