@@ -333,8 +333,10 @@ pub fn response_time<M: ContactModel>(
     tau
 }
 
+/// Particles the fluid sees: moving and held ones (fixed lining and parked particles are
+/// invisible to it).
 fn coupled(s: State) -> bool {
-    s != State::Fixed
+    matches!(s, State::Moving | State::Held)
 }
 
 fn volume(r: f64) -> f64 {

@@ -115,6 +115,7 @@ pub fn orifice_particles(s: &OrificeSetup) -> Result<(Particles, DemParams, f64)
         max_overlap_fraction: 0.1,
         escape_margin: 0.0,
         reflect_lo: [true, false, false],
+        queued_reentry: [false; 3],
     };
     Ok((p, params, dt_max))
 }

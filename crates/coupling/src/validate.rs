@@ -97,6 +97,7 @@ pub fn dem_box(
         max_overlap_fraction: 0.1,
         escape_margin: 0.0,
         reflect_lo: [false; 3],
+        queued_reentry: [false; 3],
     };
     (DemWorld::new(params, model, particles, 1), dt_max)
 }

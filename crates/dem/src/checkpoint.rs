@@ -5,7 +5,7 @@
 use crate::world::{DemParams, DemState};
 use serde::{Deserialize, Serialize};
 
-const MAGIC: &str = "jamflow-dem-checkpoint-v2";
+const MAGIC: &str = "jamflow-dem-checkpoint-v3";
 
 #[derive(Serialize, Deserialize)]
 struct Checkpoint {

@@ -80,11 +80,15 @@ pub struct BuildInput<'a> {
     pub radius: &'a [f64],
     /// true for particles that never move (fixed or held): pairs of two such are skipped.
     pub immobile: &'a [bool],
+    /// true for particles outside the contact problem (parked at a queued re-entry): no entry.
+    pub absent: &'a [bool],
     pub bx: &'a BoxDims,
     pub skin: f64,
     /// Axes through which contacts between a moving and an immobile particle are not taken
     /// (SPEC §4 [D]: never through the periodic x boundary).
     pub no_immobile_wrap: [bool; 3],
+    /// Axes through which no contact at all is taken (queued re-entry, SPEC §4 [D] option).
+    pub no_wrap: [bool; 3],
     pub threads: usize,
 }
 
@@ -161,7 +165,7 @@ pub fn build(inp: &BuildInput) -> NeighborList {
         .map_or(0, |k| k + 1);
     let row = |i: usize, out: &mut Vec<(u32, u8)>| {
         out.clear();
-        if i >= n_active {
+        if i >= n_active || inp.absent[i] {
             return;
         }
         let xi = inp.x[i];
@@ -193,7 +197,7 @@ pub fn build(inp: &BuildInput) -> NeighborList {
                     let c = (cc[0] * nc[1] + cc[1]) * nc[2] + cc[2];
                     for &jj in &list[start[c] as usize..start[c + 1] as usize] {
                         let j = jj as usize;
-                        if j <= i || (inp.immobile[i] && inp.immobile[j]) {
+                        if j <= i || (inp.immobile[i] && inp.immobile[j]) || inp.absent[j] {
                             continue;
                         }
                         let xj = inp.x[j];
@@ -216,9 +220,12 @@ pub fn build(inp: &BuildInput) -> NeighborList {
                         if rsq >= rc * rc {
                             continue;
                         }
-                        if (inp.immobile[i] || inp.immobile[j])
-                            && (0..3).any(|a| s[a] != 0 && inp.no_immobile_wrap[a])
-                        {
+                        if (0..3).any(|a| {
+                            s[a] != 0
+                                && (inp.no_wrap[a]
+                                    || (inp.no_immobile_wrap[a]
+                                        && (inp.immobile[i] || inp.immobile[j])))
+                        }) {
                             continue;
                         }
                         out.push((jj, code_of(s)));

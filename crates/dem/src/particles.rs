@@ -1,4 +1,5 @@
-//! Particle storage (structure of arrays) and the three particle states of SPEC §1.
+//! Particle storage (structure of arrays), the three particle states of SPEC §1 and the parked
+//! state of a queued periodic re-entry (SPEC §4 [D] option).
 
 use jamflow_core::vec3::V3;
 use serde::{Deserialize, Serialize};
@@ -12,11 +13,19 @@ pub enum State {
     Fixed,
     /// Never moves, infinite mass in contacts, but counted in φ_s and receives drag (reported).
     Held,
+    /// A moving particle that crossed a queued re-entry face (`DemParams::queued_reentry`) and
+    /// waits for room at the opposite face: not integrated (zero velocity while parked), no
+    /// contacts, invisible to the fluid; its exit velocity is kept in `DemState::parked`.
+    Parked,
 }
 
 impl State {
     pub fn is_moving(self) -> bool {
         self == State::Moving
+    }
+    /// Moving now or parked at a queued re-entry (it will move again).
+    pub fn is_mobile(self) -> bool {
+        matches!(self, State::Moving | State::Parked)
     }
 }
 
@@ -98,8 +107,8 @@ impl Particles {
         p(&mut self.image, perm);
     }
 
-    /// Number of moving particles.
+    /// Number of moving particles, those parked at a queued re-entry included.
     pub fn n_moving(&self) -> usize {
-        self.state.iter().filter(|s| s.is_moving()).count()
+        self.state.iter().filter(|s| s.is_mobile()).count()
     }
 }

@@ -37,6 +37,7 @@ pub fn open_params(dt: f64, lo: V3, hi: V3) -> DemParams {
         max_overlap_fraction: 0.5,
         escape_margin: 1.0,
         reflect_lo: [false; 3],
+        queued_reentry: [false; 3],
     }
 }
 
@@ -447,6 +448,7 @@ fn periodic_params(bx: BoxDims, dt: f64) -> DemParams {
         max_overlap_fraction: 0.1,
         escape_margin: 0.0,
         reflect_lo: [false; 3],
+        queued_reentry: [false; 3],
     }
 }
 
@@ -736,6 +738,7 @@ pub fn lammps_params(data: &crate::lammps::DataFile, dt: f64) -> DemParams {
         max_overlap_fraction: 0.1,
         escape_margin: 0.0,
         reflect_lo: [false; 3],
+        queued_reentry: [false; 3],
     }
 }
 

@@ -45,6 +45,26 @@ pub struct DemParams {
     /// image of the inlet is the pipe outlet, and a duct particle wrapped there would land inside
     /// the pipe wall). Leaving through the upper face still wraps.
     pub reflect_lo: [bool; 3],
+    /// Periodic axes with a queued re-entry (the orifice trial's `reentry = "queued"`, SPEC §4
+    /// [D] option): no contact of any kind is taken through the boundary, and a moving particle
+    /// whose centre has crossed the upper face is parked ([`State::Parked`]) until the place it
+    /// re-enters at — the same transverse coordinates, shifted by one period, so its overshoot is
+    /// kept — overlaps no other particle and no wall; it then re-enters with the velocity it left
+    /// with. Tried at every neighbour build, oldest first.
+    #[serde(default)]
+    pub queued_reentry: [bool; 3],
+}
+
+/// A particle waiting at a queued re-entry face (see [`DemParams::queued_reentry`]).
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq)]
+pub struct ParkedParticle {
+    pub id: u64,
+    pub axis: u8,
+    /// Velocity and angular velocity when it crossed the face (restored at re-entry).
+    pub v: V3,
+    pub omega: V3,
+    /// Time at which it crossed (s).
+    pub since: f64,
 }
 
 /// Everything that evolves; serialised whole into checkpoints so that a restart continues
@@ -76,6 +96,14 @@ pub struct DemState {
     pub rebuilds: u64,
     /// Reflections at a `reflect_lo` face.
     pub reflections: u64,
+    /// Particles waiting at a queued re-entry face, oldest first.
+    #[serde(default)]
+    pub parked: Vec<ParkedParticle>,
+    /// Crossings of a queued re-entry face, and how many of them found no room at once.
+    #[serde(default)]
+    pub reentries: u64,
+    #[serde(default)]
+    pub reentry_waits: u64,
     pub setup_done: bool,
     /// Counters of the last force evaluation.
     pub last: ForceStats,
@@ -451,8 +479,14 @@ impl<M: ContactModel> DemWorld<M> {
     /// `prior[i_new]` is the index particle `i_new` had in the current neighbour list.
     fn rebuild_mapped(&mut self, prior: Option<Vec<u32>>) {
         let bx = self.params.bx;
+        if self.params.queued_reentry.iter().any(|&q| q) && self.queued_reentry() {
+            self.coef.clear();
+        }
         let p = &mut self.state.p;
         for i in 0..p.len() {
+            if p.state[i] == State::Parked {
+                continue;
+            }
             for a in 0..3 {
                 if !bx.periodic[a] {
                     continue;
@@ -489,14 +523,17 @@ impl<M: ContactModel> DemWorld<M> {
         }
         let p = &mut self.state.p;
         let immobile: Vec<bool> = p.state.iter().map(|s| !s.is_moving()).collect();
+        let absent: Vec<bool> = p.state.iter().map(|s| *s == State::Parked).collect();
         let threads = self.pool.as_ref().map_or(1, |t| t.current_num_threads());
         let inp = BuildInput {
             x: &p.x,
             radius: &p.radius,
             immobile: &immobile,
+            absent: &absent,
             bx: &bx,
             skin: self.params.skin,
             no_immobile_wrap: self.params.no_immobile_wrap,
+            no_wrap: self.params.queued_reentry,
             threads,
         };
         let mut nl = match &self.pool {
@@ -546,6 +583,113 @@ impl<M: ContactModel> DemWorld<M> {
             .map(|s| (s[0] != 0.0 || s[1] != 0.0 || s[2] != 0.0) as u8)
             .collect();
         self.state.rebuilds += 1;
+    }
+
+    /// The queued re-entry of [`DemParams::queued_reentry`], run at the start of every neighbour
+    /// build: park the moving particles beyond an upper face, then let the parked ones re-enter,
+    /// oldest first, where they overlap nothing. Returns whether any particle changed state.
+    fn queued_reentry(&mut self) -> bool {
+        let bx = self.params.bx;
+        let len = bx.len();
+        let t = self.time();
+        let st = &mut self.state;
+        let p = &mut st.p;
+        let mut changed = false;
+        for i in 0..p.len() {
+            if p.state[i] != State::Moving {
+                continue;
+            }
+            for a in 0..3 {
+                if self.params.queued_reentry[a] && bx.periodic[a] && p.x[i][a] >= bx.hi[a] {
+                    st.parked.push(ParkedParticle {
+                        id: p.id[i],
+                        axis: a as u8,
+                        v: p.v[i],
+                        omega: p.omega[i],
+                        since: t,
+                    });
+                    p.state[i] = State::Parked;
+                    p.v[i] = [0.0; 3];
+                    p.omega[i] = [0.0; 3];
+                    p.f_ext[i] = [0.0; 3];
+                    st.reentries += 1;
+                    changed = true;
+                    break;
+                }
+            }
+        }
+        if st.parked.is_empty() {
+            return changed;
+        }
+        // index of every parked particle (ids are unique)
+        let mut where_parked: Vec<(u64, usize)> = (0..p.len())
+            .filter(|&i| p.state[i] == State::Parked)
+            .map(|i| (p.id[i], i))
+            .collect();
+        where_parked.sort_unstable();
+        let index = |id: u64| -> usize {
+            let k = where_parked
+                .binary_search_by_key(&id, |e| e.0)
+                .expect("every queued particle is parked");
+            where_parked[k].1
+        };
+        let rmax = p.radius.iter().cloned().fold(0.0, f64::max);
+        let walls = &self.params.walls;
+        // the particles that can overlap a re-entry place: within reach of a lower face (the
+        // places lie within the overshoot of the parked particles past the upper face)
+        let mut near: [Vec<usize>; 3] = Default::default();
+        for (a, near_a) in near.iter_mut().enumerate() {
+            let over = st
+                .parked
+                .iter()
+                .filter(|e| e.axis as usize == a)
+                .map(|e| p.x[index(e.id)][a] - bx.hi[a])
+                .fold(f64::NEG_INFINITY, f64::max);
+            if over == f64::NEG_INFINITY {
+                continue;
+            }
+            let limit = bx.lo[a] + over + 2.0 * rmax;
+            *near_a = (0..p.len())
+                .filter(|&k| p.state[k] != State::Parked && p.x[k][a] < limit)
+                .collect();
+        }
+        let mut waiting = Vec::with_capacity(st.parked.len());
+        for e in std::mem::take(&mut st.parked) {
+            let i = index(e.id);
+            let a = e.axis as usize;
+            let mut c = p.x[i];
+            c[a] -= len[a];
+            let ri = p.radius[i];
+            let blocked = walls.iter().any(|w| w.distance(c) < ri)
+                || near[a].iter().any(|&k| {
+                    let mut d2 = 0.0;
+                    for b in 0..3 {
+                        let mut d = c[b] - p.x[k][b];
+                        if b != a && bx.periodic[b] {
+                            d -= len[b] * (d / len[b]).round();
+                        }
+                        d2 += d * d;
+                    }
+                    let rs = ri + p.radius[k];
+                    d2 < rs * rs
+                });
+            if blocked {
+                if e.since == t {
+                    st.reentry_waits += 1;
+                }
+                waiting.push(e);
+                continue;
+            }
+            p.x[i] = c;
+            p.image[i][a] += 1;
+            p.v[i] = e.v;
+            p.omega[i] = e.omega;
+            p.state[i] = State::Moving;
+            near[a].push(i);
+            changed = true;
+        }
+        st.parked = waiting;
+        changed
     }
 
     /// Evaluate all forces and torques at the current positions and velocities.
@@ -1090,11 +1234,11 @@ fn pair_aux(p: &Particles, nl: &NeighborList) -> Vec<[f64; 2]> {
         .collect()
 }
 
-/// One past the last moving particle.
+/// One past the last moving or parked particle.
 fn active_len(p: &Particles) -> usize {
     p.state
         .iter()
-        .rposition(|s| s.is_moving())
+        .rposition(|s| s.is_mobile())
         .map_or(0, |k| k + 1)
 }
 
@@ -1204,7 +1348,7 @@ fn spatial_order(x: &[V3], state: &[State], bx: &BoxDims, cell: f64) -> Vec<u32>
         .iter()
         .zip(state)
         .enumerate()
-        .map(|(i, (p, s))| (!s.is_moving(), key(p), i as u32))
+        .map(|(i, (p, s))| (!s.is_mobile(), key(p), i as u32))
         .collect();
     keyed.sort_unstable();
     keyed.into_iter().map(|(_, _, i)| i).collect()

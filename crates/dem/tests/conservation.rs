@@ -137,6 +137,7 @@ fn reflect_lo_turns_back_particles_leaving_through_the_lower_face() {
             max_overlap_fraction: 0.1,
             escape_margin: 0.0,
             reflect_lo: [reflect, false, false],
+            queued_reentry: [false; 3],
         };
         let mut w = DemWorld::new(params, HookeHistory::paper_table1(), p, 1);
         w.run(2_000).unwrap();

@@ -43,6 +43,20 @@ pub enum InletProfileName {
     Uniform,
 }
 
+/// How grains leaving the outlet come back at the inlet (SPEC §4: periodic in x).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum ReentryName {
+    /// SPEC §4 as written: x periodic for the particles; a grain re-enters as soon as its centre
+    /// crosses the outlet, and moving grains touch across the boundary.
+    #[default]
+    Periodic,
+    /// [D] option: no contact through the x boundary; a grain that crosses the outlet waits
+    /// (parked, out of the flow) until the place it re-enters at overlaps nothing, then re-enters
+    /// with the same y, z and velocity (`docs/jamming.md`, "Re-entry").
+    Queued,
+}
+
 /// Where the pipe-lining centres sit (ambiguity A8).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize, Default)]
 #[serde(rename_all = "snake_case")]
@@ -154,6 +168,8 @@ pub struct TrialSection {
     pub pipe_shape: PipeShapeName,
     #[serde(default)]
     pub inlet_profile: InletProfileName,
+    #[serde(default)]
+    pub reentry: ReentryName,
     /// Fluid cells per axis (paper: 1.0 × 0.8 × 0.8 mm → [72, 9, 9]).
     #[serde(default = "d_cells")]
     pub cells: [usize; 3],

@@ -343,14 +343,11 @@ pub(crate) fn write_particle_frame<M: ContactModel>(
     let fixed: Vec<i64> = p
         .state
         .iter()
-        .map(|s| {
-            if s.is_moving() {
-                0
-            } else if *s == jamflow_dem::State::Fixed {
-                1
-            } else {
-                2
-            }
+        .map(|s| match s {
+            jamflow_dem::State::Moving => 0,
+            jamflow_dem::State::Fixed => 1,
+            jamflow_dem::State::Held => 2,
+            jamflow_dem::State::Parked => 3,
         })
         .collect();
     let ids: Vec<i64> = p.id.iter().map(|&i| i as i64).collect();

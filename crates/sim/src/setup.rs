@@ -321,6 +321,7 @@ pub fn build(case: &Case, file: &str, case_dir: &Path) -> Result<Built, CaseErro
         max_overlap_fraction: ct.max_overlap,
         escape_margin: 0.0,
         reflect_lo: [false; 3],
+        queued_reentry: [false; 3],
     };
     Ok(Built {
         params,

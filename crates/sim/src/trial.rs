@@ -25,7 +25,9 @@ use jamflow_geom::{OrificePipe, PipeShape, Solid};
 use jamflow_io::case::{
     Boundary, Case, ContactSection, DomainSection, ParticleGroup, RegionSection, Source, StateName,
 };
-use jamflow_io::trial::{InletProfileName, LiningPlacementName, PipeShapeName, StopRule};
+use jamflow_io::trial::{
+    InletProfileName, LiningPlacementName, PipeShapeName, ReentryName, StopRule,
+};
 use jamflow_io::vtk::{self, Array, PvdSeries};
 use jamflow_io::TrialCase;
 use jamflow_study::arch::{find_arch, ArchConfig};
@@ -328,6 +330,7 @@ fn run_generic<M: ContactModel + Potential + Copy>(
     // of the inlet plane is the pipe outlet; see `DemParams::reflect_lo`)
     let params = jamflow_dem::DemParams {
         reflect_lo: [true, false, false],
+        queued_reentry: [t.reentry == ReentryName::Queued, false, false],
         ..built.params.clone()
     };
     let dem = DemWorld::new(params, model, built.particles.clone(), threads);
@@ -405,10 +408,11 @@ fn run_generic<M: ContactModel + Potential + Copy>(
     let mut inside_lining_max = 0usize;
     let ring_r = lining_of(t).ring_radius();
     let axis = 0.5 * t.duct_width;
+    // parked grains (queued re-entry) keep their unwrapped x, so a crossing counts once
     let ids_x = |sys: &CoupledSystem<M>| -> Vec<(u64, f64)> {
         let p = &sys.dem.state.p;
         (0..p.len())
-            .filter(|&i| p.state[i] == State::Moving)
+            .filter(|&i| p.state[i].is_mobile())
             .map(|i| (p.id[i], sys.dem.unwrapped(i)[0]))
             .collect()
     };
@@ -751,6 +755,10 @@ fn run_generic<M: ContactModel + Potential + Copy>(
         "dt_dem_s": plan.dt_dem, "dt_cfd_s": plan.dt_cfd, "substeps": plan.substeps,
         "dem_steps": sys.dem.state.step, "neighbor_rebuilds": sys.dem.state.rebuilds,
         "inlet_reflections": sys.dem.state.reflections,
+        "reentry": t.reentry,
+        "reentries": sys.dem.state.reentries,
+        "reentry_waits": sys.dem.state.reentry_waits,
+        "parked_at_end": sys.dem.state.parked.len(),
         "drag_law": law.name(),
         "bandwidth_m": sys.cg.options().bandwidth,
         "max_momentum_mismatch": split.max_momentum_mismatch,

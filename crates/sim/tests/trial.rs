@@ -76,3 +76,54 @@ fn default_trial_jams_conserves_particles_and_balances_forces() {
     }
     let _ = std::fs::remove_dir_all(&out);
 }
+
+/// `reentry = "queued"` on a short free-flowing trial (d = 1 mm, φ0 = 0.1, 0.06 s): grains that
+/// cross the outlet come back at the inlet through the queue, each crossing counted once, and no
+/// grain is lost or left inside the lining.
+#[test]
+fn queued_reentry_trial_counts_each_crossing_once_and_conserves_particles() {
+    let case = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../cases/orifice_default.toml");
+    let text = std::fs::read_to_string(&case)
+        .unwrap()
+        .replace("d = 1.2e-3 ", "d = 1.0e-3 #")
+        .replace("phi0 = 0.35 ", "phi0 = 0.1 #")
+        .replace("observation = 4.0 ", "observation = 0.12 #")
+        .replace("stop = \"at_jam\" ", "stop = \"observation\" #")
+        .replace("develop_time = 0.05 ", "develop_time = 0.01 #")
+        .replace(
+            "cells = [72, 9, 9]",
+            "reentry = \"queued\"\ncells = [72, 9, 9]",
+        );
+    let tc = jamflow_io::parse_trial(&text, "queued.toml").unwrap();
+    let out = std::env::temp_dir().join(format!("jamflow-queued-test-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    let o = run_trial(
+        &tc,
+        &case,
+        &text,
+        &RunOptions {
+            out: Some(out.clone()),
+            quiet: true,
+            ..RunOptions::default()
+        },
+    )
+    .unwrap();
+    assert!(o.error.is_none(), "{:?}", o.error);
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(s["reentry"], "queued");
+    assert_eq!(s["particle_count_conserved"], true);
+    assert_eq!(s["particles_inside_lining_max"], 0);
+    let crossings = std::fs::read_to_string(out.join("crossings.csv")).unwrap();
+    let discharged = s["discharged"].as_u64().unwrap();
+    assert_eq!(crossings.lines().count() as u64 - 1, discharged);
+    // every crossing goes through the queue at the neighbour build that follows it (a grain past
+    // the outlet may still await that build at the end)
+    let reentries = s["reentries"].as_u64().unwrap();
+    assert!(discharged >= 10, "{s}");
+    assert!(
+        reentries <= discharged && discharged - reentries <= 2,
+        "{s}"
+    );
+    let _ = std::fs::remove_dir_all(&out);
+}

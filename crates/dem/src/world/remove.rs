@@ -89,6 +89,7 @@ mod tests {
             max_overlap_fraction: 0.1,
             escape_margin: 0.0,
             reflect_lo: [false; 3],
+            queued_reentry: [false; 3],
         };
         DemWorld::new(
             params,
