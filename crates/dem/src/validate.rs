@@ -851,6 +851,6 @@ pub fn bench_system(
         rebuilds: w.state.rebuilds - r0,
         skin_m: w.params.skin,
         contacts_end: w.state.last.pair_contacts + w.state.last.wall_contacts,
-        bytes_per_particle: w.state.memory_bytes() as f64 / n as f64,
+        bytes_per_particle: w.memory_bytes() as f64 / n as f64,
     })
 }

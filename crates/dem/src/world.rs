@@ -167,6 +167,10 @@ pub struct DemWorld<M: ContactModel> {
     pool: Option<std::sync::Arc<rayon::ThreadPool>>,
     /// Per-block scratch lists of touching entries (kept between steps to avoid allocation).
     scratch: Vec<Vec<u32>>,
+    /// One thread only: the j-side force and `tor` sums of every particle, accumulated by the
+    /// pair pass itself in list order (the order in which pass 2 would gather them), so that pass
+    /// 2 adds one record per particle instead of reading every incoming entry's buffer.
+    incoming: Vec<[f64; 6]>,
     /// Per particle (Δt/2)/m and (Δt/2)/(0.4 R² m), the LAMMPS `dtfm` and `dtirotate`, computed
     /// once with LAMMPS's expressions (so the kicks are bitwise those of computing them every
     /// step); zero for particles that never move, which makes the kick loops branch-free.
@@ -208,9 +212,18 @@ impl<M: ContactModel> DemWorld<M> {
             state,
             pool,
             scratch: Vec::new(),
+            incoming: Vec::new(),
             coef: Vec::new(),
             n_active: 0,
         }
+    }
+
+    /// Heap bytes of the state plus the world's per-step work arrays.
+    pub fn memory_bytes(&self) -> usize {
+        self.state.memory_bytes()
+            + self.incoming.capacity() * 48
+            + self.coef.capacity() * 16
+            + self.scratch.iter().map(|v| v.capacity() * 4).sum::<usize>()
     }
 
     pub fn threads(&self) -> usize {
@@ -780,7 +793,9 @@ impl<M: ContactModel> DemWorld<M> {
         let js: &[u32] = &nl.j;
         let codes: &[u8] = &nl.code;
         let shifts: [V3; 27] = nl.shifts[..27].try_into().expect("27 image shifts");
-        let block_job = |(b, shear, pf, touch, fo, to, list): Job| -> (u64, f64) {
+        let block_job = |(b, shear, pf, touch, fo, to, list): Job,
+                         mut incoming: Option<&mut [[f64; 6]]>|
+         -> (u64, f64) {
             let mut maxov = 0.0f64;
             let e0 = offs[b * BLOCK] as usize;
             let e1 = e0 + shear.len();
@@ -867,6 +882,16 @@ impl<M: ContactModel> DemWorld<M> {
                 };
                 let cf: ContactForce = model.force(&kin, &mut shear[kk], dt, update);
                 pf[kk] = [cf.f[0], cf.f[1], cf.f[2], cf.tor[0], cf.tor[1], cf.tor[2]];
+                if let Some(inc) = incoming.as_deref_mut() {
+                    // the same operations, in the same (list) order, as the gather of pass 2
+                    let e = &mut inc[j];
+                    e[0] -= cf.f[0];
+                    e[1] -= cf.f[1];
+                    e[2] -= cf.f[2];
+                    e[3] += cf.tor[0];
+                    e[4] += cf.tor[1];
+                    e[5] += cf.tor[2];
+                }
                 if i != cur {
                     flush(cur, &af, &at, fo, to);
                     cur = i;
@@ -885,9 +910,22 @@ impl<M: ContactModel> DemWorld<M> {
             flush(cur, &af, &at, fo, to);
             (nt as u64, maxov)
         };
+        let serial = self.pool.is_none();
+        let incoming: &mut Vec<[f64; 6]> = &mut self.incoming;
         let results: Vec<(u64, f64)> = match &self.pool {
-            Some(pool) => pool.install(|| jobs.into_par_iter().map(block_job).collect()),
-            None => jobs.into_iter().map(block_job).collect(),
+            Some(pool) => pool.install(|| {
+                jobs.into_par_iter()
+                    .map(|job| block_job(job, None))
+                    .collect()
+            }),
+            None => {
+                incoming.clear();
+                incoming.resize(n, [0.0; 6]);
+                let inc: &mut [[f64; 6]] = incoming;
+                jobs.into_iter()
+                    .map(|job| block_job(job, Some(&mut *inc)))
+                    .collect()
+            }
         };
         let mut stats = ForceStats::default();
         for (c, m) in results {
@@ -897,6 +935,7 @@ impl<M: ContactModel> DemWorld<M> {
 
         // --- pass 2: incoming entries, walls, external force, gravity, torque -----------------
         let pf: &[[f64; 6]] = &st.pair_force;
+        let inc: Option<&[[f64; 6]]> = serial.then_some(&self.incoming[..]);
         let in_offs: &[u32] = &st.nl.in_offs;
         let in_k: &[u32] = &st.nl.in_k;
         let walls: &[PlaneWall] = &self.params.walls;
@@ -943,19 +982,29 @@ impl<M: ContactModel> DemWorld<M> {
             // hold zero force buffers)
             for (li, (fj, tj)) in f.iter_mut().zip(t.iter_mut()).enumerate() {
                 let j = i0 + li;
-                let q0 = in_offs[j] as usize;
-                let q1 = in_offs[j + 1] as usize;
-                let mut af = [0.0; 3];
-                let mut at = [0.0; 3];
-                for &k in &in_k[q0..q1] {
-                    let e = &pf[k as usize];
-                    af[0] -= e[0];
-                    af[1] -= e[1];
-                    af[2] -= e[2];
-                    at[0] += e[3];
-                    at[1] += e[4];
-                    at[2] += e[5];
-                }
+                let (af, at) = match inc {
+                    // one thread: summed by pass 1 in this very order
+                    Some(inc) => {
+                        let e = &inc[j];
+                        ([e[0], e[1], e[2]], [e[3], e[4], e[5]])
+                    }
+                    None => {
+                        let q0 = in_offs[j] as usize;
+                        let q1 = in_offs[j + 1] as usize;
+                        let mut af = [0.0; 3];
+                        let mut at = [0.0; 3];
+                        for &k in &in_k[q0..q1] {
+                            let e = &pf[k as usize];
+                            af[0] -= e[0];
+                            af[1] -= e[1];
+                            af[2] -= e[2];
+                            at[0] += e[3];
+                            at[1] += e[4];
+                            at[2] += e[5];
+                        }
+                        (af, at)
+                    }
+                };
                 fj[0] += af[0];
                 fj[1] += af[1];
                 fj[2] += af[2];
