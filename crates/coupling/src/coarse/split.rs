@@ -268,7 +268,15 @@ impl SplitOp {
         // Interleave the fields (cell-major, field-minor): every line solve then runs the same
         // recurrence on nf independent fields held side by side, which vectorises and hides the
         // latency of each chain. Per field the arithmetic is exactly that of `solve`, so the
-        // result is bitwise the same as smoothing the fields one at a time.
+        // result is bitwise the same as smoothing the fields one at a time. The field counts the
+        // coupler uses (3: the fluid velocity; 7: φ_s, momentum and drag source) get a version
+        // with the count fixed at compile time, whose inner loops unroll into whole-row
+        // vector operations.
+        match nf {
+            3 => return self.smooth_fixed::<3>(fields, steps),
+            7 => return self.smooth_fixed::<7>(fields, steps),
+            _ => {}
+        }
         let nc = fields[0].len();
         let mut buf = vec![0.0; nc * nf];
         for (f, q) in fields.iter().enumerate() {
@@ -292,7 +300,75 @@ impl SplitOp {
     }
 }
 
+impl SplitOp {
+    /// [`SplitOp::smooth_many`] for exactly `N` fields (the same arithmetic per field).
+    fn smooth_fixed<const N: usize>(&self, fields: &mut [&mut [f64]], steps: usize) {
+        debug_assert_eq!(fields.len(), N);
+        let nc = fields[0].len();
+        let mut buf: Vec<[f64; N]> = vec![[0.0; N]; nc];
+        for (f, q) in fields.iter().enumerate() {
+            for (row, &v) in buf.iter_mut().zip(q.iter()) {
+                row[f] = v;
+            }
+        }
+        for _ in 0..steps {
+            for ax in &self.axes {
+                for seg in &ax.segs {
+                    ax.solve_fixed(seg, &mut buf);
+                }
+            }
+        }
+        for (f, q) in fields.iter_mut().enumerate() {
+            for (v, row) in q.iter_mut().zip(&buf) {
+                *v = row[f];
+            }
+        }
+    }
+}
+
 impl AxisOp {
+    /// [`AxisOp::solve_interleaved`] with the field count fixed: rows are `[f64; N]`.
+    #[inline]
+    fn solve_fixed<const N: usize>(&self, seg: &Seg, buf: &mut [[f64; N]]) {
+        let ch = &self.entries[seg.start as usize..seg.end as usize];
+        let mut carry = [0.0; N];
+        for en in ch {
+            let row = &mut buf[en.cell as usize];
+            for f in 0..N {
+                let g = en.a * row[f] + en.b * carry[f];
+                row[f] = g;
+                carry[f] = g;
+            }
+        }
+        let mut carry = [0.0; N];
+        for en in ch.iter().rev() {
+            let row = &mut buf[en.cell as usize];
+            for f in 0..N {
+                let v = row[f] + en.e * carry[f];
+                row[f] = v;
+                carry[f] = v;
+            }
+        }
+        if seg.head != NONE {
+            let hd = &self.heads[seg.head as usize];
+            let first = buf[ch[0].cell as usize];
+            let last = buf[ch[ch.len() - 1].cell as usize];
+            let hc = hd.cell as usize;
+            let mut q0 = [0.0; N];
+            for f in 0..N {
+                q0[f] = (hd.scale * buf[hc][f] + hd.k_first * first[f] + hd.k_last * last[f])
+                    * hd.inv_denom;
+            }
+            buf[hc] = q0;
+            for en in ch {
+                let row = &mut buf[en.cell as usize];
+                for f in 0..N {
+                    row[f] += en.z * q0[f];
+                }
+            }
+        }
+    }
+
     #[inline]
     fn solve_interleaved(&self, seg: &Seg, buf: &mut [f64], nf: usize, carry: &mut [f64]) {
         let ch = &self.entries[seg.start as usize..seg.end as usize];

@@ -384,21 +384,31 @@ fn non_negative_fields_stay_non_negative() {
 
 #[test]
 fn smooth_many_equals_smoothing_each_field() {
-    let f = orifice();
-    for m in METHODS {
-        let cg = f.coarse(opts(m));
-        let nc = f.grid.ncells();
-        let mut rng = Lcg(9);
-        let base: Vec<Vec<f64>> = (0..3)
-            .map(|_| (0..nc).map(|c| f.cut[c].min(rng.next())).collect())
-            .collect();
-        let mut many = base.clone();
-        let mut refs: Vec<&mut [f64]> = many.iter_mut().map(|v| v.as_mut_slice()).collect();
-        cg.smooth_many(&mut refs);
-        for (b, mm) in base.iter().zip(&many) {
-            let mut one = b.clone();
-            cg.smooth(&mut one);
-            assert!(one.iter().zip(mm).all(|(x, y)| x.to_bits() == y.to_bits()));
+    // the orifice grid (open lines only) and a small periodic one (cyclic lines); 3 and 7 fields
+    // take the fixed-count path of the split solver, 2 and 5 the general one
+    let small = random_fractions(4);
+    for f in [orifice(), &small] {
+        for m in METHODS {
+            let cg = f.coarse(opts(m));
+            let nc = f.grid.ncells();
+            let mut rng = Lcg(9);
+            for nf in [2, 3, 5, 7] {
+                let base: Vec<Vec<f64>> = (0..nf)
+                    .map(|_| (0..nc).map(|c| f.cut[c].min(rng.next())).collect())
+                    .collect();
+                let mut many = base.clone();
+                let mut refs: Vec<&mut [f64]> = many.iter_mut().map(|v| v.as_mut_slice()).collect();
+                cg.smooth_many(&mut refs);
+                for (b, mm) in base.iter().zip(&many) {
+                    let mut one = b.clone();
+                    cg.smooth(&mut one);
+                    assert!(
+                        one.iter().zip(mm).all(|(x, y)| x.to_bits() == y.to_bits()),
+                        "{m:?}, {nf} fields on {:?}",
+                        f.grid.n
+                    );
+                }
+            }
         }
     }
 }
@@ -805,6 +815,30 @@ fn smoothing_cost_on_the_orifice_grid() {
             assert!(e <= 1e-12);
         }
     }
+    // the coupler's own calls per coupling step with the split solver: the fluid velocity
+    // (3 fields), then φ_s, the momentum and the drag source (7 fields)
+    let cg = f.coarse(opts(SmoothingMethod::Split));
+    let (mut three, mut seven) = (base[..3].to_vec(), base[3..].to_vec());
+    let mut best = f64::INFINITY;
+    for _ in 0..5 {
+        let reps = 20;
+        let mut spent = 0.0;
+        for _ in 0..reps {
+            three.clone_from_slice(&base[..3]);
+            seven.clone_from_slice(&base[3..]);
+            let t = Instant::now();
+            let mut r3: Vec<&mut [f64]> = three.iter_mut().map(|v| v.as_mut_slice()).collect();
+            cg.smooth_many(&mut r3);
+            let mut r7: Vec<&mut [f64]> = seven.iter_mut().map(|v| v.as_mut_slice()).collect();
+            cg.smooth_many(&mut r7);
+            spent += t.elapsed().as_secs_f64();
+        }
+        best = best.min(spent / reps as f64);
+    }
+    println!(
+        "TIMING Split, the coupler's calls of one coupling step (3 + 7 fields): {:.0} µs",
+        best * 1e6
+    );
 }
 
 #[test]
