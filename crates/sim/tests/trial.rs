@@ -1,11 +1,34 @@
 //! The orifice trial end to end on the bundled default case (R = 2, φ0 = 0.35, U_b = 0.1 m/s,
 //! stop at the jam), and the load-time refusals.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use jamflow_sim::run::RunOptions;
 use jamflow_sim::trial::run_trial;
 use jamflow_sim::validate_jamming::bad_case_checks;
+
+/// Run the trial case `text` (read from `case`) into a fresh temporary folder named after `tag`;
+/// returns the folder and its `summary.json`.
+fn run_in_temp(case: &Path, text: &str, name: &str, tag: &str) -> (PathBuf, serde_json::Value) {
+    let tc = jamflow_io::parse_trial(text, name).unwrap();
+    let out = std::env::temp_dir().join(format!("jamflow-{tag}-test-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    let o = run_trial(
+        &tc,
+        case,
+        text,
+        &RunOptions {
+            out: Some(out.clone()),
+            quiet: true,
+            ..RunOptions::default()
+        },
+    )
+    .unwrap();
+    assert!(o.error.is_none(), "{:?}", o.error);
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    (out, s)
+}
 
 #[test]
 fn bad_trial_cases_fail_at_load_naming_the_file_and_key() {
@@ -17,23 +40,7 @@ fn bad_trial_cases_fail_at_load_naming_the_file_and_key() {
 fn default_trial_jams_conserves_particles_and_balances_forces() {
     let case = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../cases/orifice_default.toml");
     let text = std::fs::read_to_string(&case).unwrap();
-    let tc = jamflow_io::parse_trial(&text, "orifice_default.toml").unwrap();
-    let out = std::env::temp_dir().join(format!("jamflow-trial-test-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&out);
-    let o = run_trial(
-        &tc,
-        &case,
-        &text,
-        &RunOptions {
-            out: Some(out.clone()),
-            quiet: true,
-            ..RunOptions::default()
-        },
-    )
-    .unwrap();
-    assert!(o.error.is_none(), "{:?}", o.error);
-    let s: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let (out, s) = run_in_temp(&case, &text, "orifice_default.toml", "trial");
     assert_eq!(s["jammed"], true, "{s}");
     assert_eq!(s["stop_reason"], "jam confirmed");
     assert_eq!(s["particle_count_conserved"], true);
@@ -94,23 +101,7 @@ fn queued_reentry_trial_counts_each_crossing_once_and_conserves_particles() {
             "cells = [72, 9, 9]",
             "reentry = \"queued\"\ncells = [72, 9, 9]",
         );
-    let tc = jamflow_io::parse_trial(&text, "queued.toml").unwrap();
-    let out = std::env::temp_dir().join(format!("jamflow-queued-test-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&out);
-    let o = run_trial(
-        &tc,
-        &case,
-        &text,
-        &RunOptions {
-            out: Some(out.clone()),
-            quiet: true,
-            ..RunOptions::default()
-        },
-    )
-    .unwrap();
-    assert!(o.error.is_none(), "{:?}", o.error);
-    let s: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let (out, s) = run_in_temp(&case, &text, "queued.toml", "queued");
     assert_eq!(s["reentry"], "queued");
     assert_eq!(s["particle_count_conserved"], true);
     assert_eq!(s["particles_inside_lining_max"], 0);
