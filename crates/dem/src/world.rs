@@ -220,10 +220,15 @@ impl<M: ContactModel> DemWorld<M> {
 
     /// Heap bytes of the state plus the world's per-step work arrays.
     pub fn memory_bytes(&self) -> usize {
+        use std::mem::size_of;
         self.state.memory_bytes()
-            + self.incoming.capacity() * 48
-            + self.coef.capacity() * 16
-            + self.scratch.iter().map(|v| v.capacity() * 4).sum::<usize>()
+            + self.incoming.capacity() * size_of::<[f64; 6]>()
+            + self.coef.capacity() * size_of::<[f64; 2]>()
+            + self
+                .scratch
+                .iter()
+                .map(|v| v.capacity() * size_of::<u32>())
+                .sum::<usize>()
     }
 
     pub fn threads(&self) -> usize {

@@ -265,43 +265,28 @@ impl SplitOp {
             }
             return;
         }
-        // Interleave the fields (cell-major, field-minor): every line solve then runs the same
-        // recurrence on nf independent fields held side by side, which vectorises and hides the
-        // latency of each chain. Per field the arithmetic is exactly that of `solve`, so the
-        // result is bitwise the same as smoothing the fields one at a time. The field counts the
-        // coupler uses (3: the fluid velocity; 7: φ_s, momentum and drag source) get a version
-        // with the count fixed at compile time, whose inner loops unroll into whole-row
-        // vector operations.
-        match nf {
-            3 => return self.smooth_fixed::<3>(fields, steps),
-            7 => return self.smooth_fixed::<7>(fields, steps),
-            _ => {}
-        }
-        let nc = fields[0].len();
-        let mut buf = vec![0.0; nc * nf];
-        for (f, q) in fields.iter().enumerate() {
-            for (c, &v) in q.iter().enumerate() {
-                buf[c * nf + f] = v;
-            }
-        }
-        let mut carry = vec![0.0; nf];
-        for _ in 0..steps {
-            for ax in &self.axes {
-                for seg in &ax.segs {
-                    ax.solve_interleaved(seg, &mut buf, nf, &mut carry);
-                }
-            }
-        }
-        for (f, q) in fields.iter_mut().enumerate() {
-            for (c, v) in q.iter_mut().enumerate() {
-                *v = buf[c * nf + f];
+        // Interleave the fields (cell-major, field-minor) in groups of up to 8: every line solve
+        // then runs the same recurrence on the group's fields held side by side as one
+        // `[f64; N]` row per cell, with N fixed at compile time, so each cell's update unrolls
+        // into whole-row vector operations and the chains' latencies overlap. Fields are
+        // independent and per field the arithmetic is exactly that of `solve`, so the result is
+        // bitwise the same as smoothing the fields one at a time, whatever the grouping. (The
+        // coupler's sets, 3 and 7 fields, are one group each.)
+        for group in fields.chunks_mut(8) {
+            match group.len() {
+                1 => self.smooth_fixed::<1>(group, steps),
+                2 => self.smooth_fixed::<2>(group, steps),
+                3 => self.smooth_fixed::<3>(group, steps),
+                4 => self.smooth_fixed::<4>(group, steps),
+                5 => self.smooth_fixed::<5>(group, steps),
+                6 => self.smooth_fixed::<6>(group, steps),
+                7 => self.smooth_fixed::<7>(group, steps),
+                _ => self.smooth_fixed::<8>(group, steps),
             }
         }
     }
-}
 
-impl SplitOp {
-    /// [`SplitOp::smooth_many`] for exactly `N` fields (the same arithmetic per field).
+    /// [`SplitOp::smooth_many`] of one group of exactly `N` fields.
     fn smooth_fixed<const N: usize>(&self, fields: &mut [&mut [f64]], steps: usize) {
         debug_assert_eq!(fields.len(), N);
         let nc = fields[0].len();
@@ -327,7 +312,7 @@ impl SplitOp {
 }
 
 impl AxisOp {
-    /// [`AxisOp::solve_interleaved`] with the field count fixed: rows are `[f64; N]`.
+    /// [`AxisOp::solve`] on `N` interleaved fields: rows are `[f64; N]`, the same arithmetic per field.
     #[inline]
     fn solve_fixed<const N: usize>(&self, seg: &Seg, buf: &mut [[f64; N]]) {
         let ch = &self.entries[seg.start as usize..seg.end as usize];
@@ -364,51 +349,6 @@ impl AxisOp {
                 let row = &mut buf[en.cell as usize];
                 for f in 0..N {
                     row[f] += en.z * q0[f];
-                }
-            }
-        }
-    }
-
-    #[inline]
-    fn solve_interleaved(&self, seg: &Seg, buf: &mut [f64], nf: usize, carry: &mut [f64]) {
-        let ch = &self.entries[seg.start as usize..seg.end as usize];
-        carry.iter_mut().for_each(|v| *v = 0.0);
-        for en in ch {
-            let c = en.cell as usize * nf;
-            let row = &mut buf[c..c + nf];
-            for (x, pv) in row.iter_mut().zip(carry.iter_mut()) {
-                let g = en.a * *x + en.b * *pv;
-                *x = g;
-                *pv = g;
-            }
-        }
-        carry.iter_mut().for_each(|v| *v = 0.0);
-        for en in ch.iter().rev() {
-            let c = en.cell as usize * nf;
-            let row = &mut buf[c..c + nf];
-            for (x, nx) in row.iter_mut().zip(carry.iter_mut()) {
-                let v = *x + en.e * *nx;
-                *x = v;
-                *nx = v;
-            }
-        }
-        if seg.head != NONE {
-            let hd = &self.heads[seg.head as usize];
-            let first = ch[0].cell as usize * nf;
-            let last = ch[ch.len() - 1].cell as usize * nf;
-            let hc = hd.cell as usize * nf;
-            for f in 0..nf {
-                let q0 = (hd.scale * buf[hc + f]
-                    + hd.k_first * buf[first + f]
-                    + hd.k_last * buf[last + f])
-                    * hd.inv_denom;
-                buf[hc + f] = q0;
-                carry[f] = q0;
-            }
-            for en in ch {
-                let c = en.cell as usize * nf;
-                for (x, q0) in buf[c..c + nf].iter_mut().zip(carry.iter()) {
-                    *x += en.z * *q0;
                 }
             }
         }

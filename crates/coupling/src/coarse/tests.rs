@@ -384,15 +384,15 @@ fn non_negative_fields_stay_non_negative() {
 
 #[test]
 fn smooth_many_equals_smoothing_each_field() {
-    // the orifice grid (open lines only) and a small periodic one (cyclic lines); 3 and 7 fields
-    // take the fixed-count path of the split solver, 2 and 5 the general one
+    // the orifice grid (open lines only) and a small periodic one (cyclic lines); the split
+    // solver interleaves fields in groups of up to 8 (10 fields: a group of 8 and one of 2)
     let small = random_fractions(4);
     for f in [orifice(), &small] {
         for m in METHODS {
             let cg = f.coarse(opts(m));
             let nc = f.grid.ncells();
             let mut rng = Lcg(9);
-            for nf in [2, 3, 5, 7] {
+            for nf in [2, 3, 5, 7, 10] {
                 let base: Vec<Vec<f64>> = (0..nf)
                     .map(|_| (0..nc).map(|c| f.cut[c].min(rng.next())).collect())
                     .collect();
