@@ -88,6 +88,20 @@ impl Stencil {
         }
         dot
     }
+    /// y = (A − D) x, the off-diagonal product (H of the PISO corrector), for a matrix without
+    /// NONE slots ([`Stencil::is_dense`]).
+    pub fn apply_offdiag(&self, x: &[f64], y: &mut [f64]) {
+        let n = self.len();
+        for ((yi, nb), c) in y[..n].iter_mut().zip(&self.nb).zip(&self.coef) {
+            let mut s = c[0] * x[nb[0] as usize];
+            s += c[1] * x[nb[1] as usize];
+            s += c[2] * x[nb[2] as usize];
+            s += c[3] * x[nb[3] as usize];
+            s += c[4] * x[nb[4] as usize];
+            s += c[5] * x[nb[5] as usize];
+            *yi = s;
+        }
+    }
     /// Σ_j A_ij (row sums), used by the normalisation.
     fn row_sums(&self) -> Vec<f64> {
         let mut v = Vec::new();

@@ -72,6 +72,9 @@ struct FaceSet {
     dist: Vec<[f64; 6]>,
     lo: Vec<u32>,
     hi: Vec<u32>,
+    /// The cells of a face average: lo and hi, or the one cell twice on the domain boundary
+    /// (½ (x + x) = x exactly), so that the averages run without branches.
+    avg: Vec<[u32; 2]>,
     /// Outlet pressure at this boundary face (NaN if none).
     pb: Vec<f64>,
     /// Compact row of each unknown face (NONE if fixed) and the face of each row.
@@ -88,9 +91,10 @@ struct FaceSet {
 #[derive(Debug, Clone, Copy)]
 struct MomRow {
     f: u32,
-    /// The cells on the low and high side (NONE if outside the domain).
-    lo: u32,
-    hi: u32,
+    /// The cells of the face average of the force density ([`FaceSet::avg`]).
+    avg: [u32; 2],
+    /// Both cells are in the domain (then `avg` = [lo, hi]).
+    interior: bool,
     /// For d ≠ a: the faces (normal to d) whose mean is the advecting velocity on the −d side
     /// ([0], [1]; [1] = NONE: a single face) and on the +d side ([2], [3]).
     adv: [[u32; 4]; 3],
@@ -102,6 +106,9 @@ struct MomRow {
     kind: [u32; 6],
     /// ν-free diffusion coefficients 2/(hm(hm+hp)), 2/(hp(hm+hp)) per axis.
     geo: [[f64; 2]; 3],
+    /// All six neighbours are free faces (matrix rows, in slot order): the interior case, which
+    /// the assembly runs without the per-slot classification.
+    free: bool,
 }
 
 /// One face term of a pressure row: axis, momentum row of the face, and what it does.
@@ -121,6 +128,8 @@ struct PRow {
     /// Per axis and side: the momentum row of an open outlet face (its pressure enters the
     /// right-hand side), else NONE.
     outlet: [[u32; 2]; 3],
+    /// Any of `outlet` set.
+    has_outlet: bool,
     nterms: u8,
     terms: [PTerm; 6],
 }
@@ -132,6 +141,9 @@ struct StepWork {
     au: [Vec<f64>; 3],
     ut: [Vec<f64>; 3],
     flux: [Vec<f64>; 3],
+    /// The solid part open A φ_s U_s of each face flux (fixed within a step; −0 on boundary
+    /// faces, so that adding it leaves the fluid part bitwise as it is).
+    qs: [Vec<f64>; 3],
     /// k_f = open A φ_f / (ρ a_P) per momentum row.
     kf: [Vec<f64>; 3],
     b: Vec<f64>,
@@ -195,6 +207,18 @@ enum PressureMg {
     Compact(Multigrid),
 }
 
+/// Normal pressure gradient at the face of momentum row `mr` (see [`grad_p`]): interior faces
+/// without the boundary cases.
+#[inline(always)]
+fn row_grad_p(fs: &FaceSet, mr: &MomRow, p: &[f64], h: f64) -> f64 {
+    if mr.interior {
+        let [l, r] = mr.avg;
+        (p[r as usize] - p[l as usize]) / h
+    } else {
+        grad_p(fs, p, h, mr.f as usize)
+    }
+}
+
 /// Normal pressure gradient at face `f` of `fs` (cell spacing `h` along the face normal).
 fn grad_p(fs: &FaceSet, p: &[f64], h: f64, f: usize) -> f64 {
     match (fs.lo[f], fs.hi[f]) {
@@ -203,6 +227,176 @@ fn grad_p(fs: &FaceSet, p: &[f64], h: f64, f: usize) -> f64 {
         (_, r) if r != NONE => (p[r as usize] - fs.pb[f]) / (0.5 * h),
         _ => 0.0,
     }
+}
+
+/// The per-step inputs of the momentum rows of one axis.
+struct RowInputs<'a> {
+    phif: &'a [f64],
+    force: &'a [f64],
+    u: &'a [Vec<f64>; 3],
+    a: usize,
+    dt: f64,
+    nu: f64,
+    ih: [f64; 3],
+    /// g_a − (∇p_imposed)_a / ρ.
+    accel0: f64,
+    rho: f64,
+}
+
+/// Convection schemes as const parameters of [`assemble_rows`] (one compiled loop per scheme).
+const CENTRAL: u8 = 0;
+const UPWIND: u8 = 1;
+const LIMITED: u8 = 2;
+
+/// Momentum rows of one axis: diagonal, the off-diagonals in slot order of the free neighbours,
+/// and the right-hand side. Interior rows (all neighbours free) run a copy of the row kernel
+/// without the per-slot classification; both copies do the same arithmetic in the same order.
+// not inlined: one compact loop per scheme (measured: fewer instructions per step than inlined)
+#[inline(never)]
+fn assemble_rows<const CONV: u8>(
+    mrows: &[MomRow],
+    inp: &RowInputs,
+    (diag, coef, rhs): (&mut [f64], &mut [[f64; 6]], &mut [f64]),
+) {
+    for (((mr, md), mc), rb) in mrows
+        .iter()
+        .zip(diag.iter_mut())
+        .zip(coef.iter_mut())
+        .zip(rhs.iter_mut())
+    {
+        let (d, c, b) = if mr.free {
+            mom_row::<CONV, true>(mr, inp)
+        } else {
+            mom_row::<CONV, false>(mr, inp)
+        };
+        *md = d;
+        *mc = c;
+        *rb = b;
+    }
+}
+
+/// One momentum row (see [`assemble_rows`]); `FREE`: all six neighbours are free faces.
+#[inline(always)]
+fn mom_row<const CONV: u8, const FREE: bool>(mr: &MomRow, inp: &RowInputs) -> (f64, [f64; 6], f64) {
+    let a = inp.a;
+    let ua = &inp.u[a][..];
+    // branch-free (selects): the data-dependent branches of the upwind and limiter logic
+    // mispredict often, and the wall/zero tests differ from row to row
+    let value = |i: u32| {
+        if FREE {
+            // a free neighbour is always a face (never ZERO)
+            return ua[i as usize];
+        }
+        let v = ua[if i == ZERO { 0 } else { i as usize }];
+        if i == ZERO {
+            0.0
+        } else {
+            v
+        }
+    };
+    let value_far = |i: u32| {
+        let v = ua[if i == ZERO { 0 } else { i as usize }];
+        if i == ZERO {
+            0.0
+        } else {
+            v
+        }
+    };
+    let f = mr.f as usize;
+    let [l, r] = mr.avg;
+    let pf = inp.phif[f];
+    let sf = 0.5 * (inp.force[l as usize] + inp.force[r as usize]);
+    let accel = inp.accel0 + sf / (inp.rho * pf);
+    let uo = ua[f];
+    let mut diag = 1.0 / inp.dt;
+    let mut b = uo / inp.dt + accel;
+    let mut coefs = [0.0; 6];
+    let mut ns = 0;
+    for d in 0..3 {
+        // Advecting velocities on the -d and +d faces of the momentum control volume
+        // (old step, from face velocities so that they are discretely divergence-free):
+        // flux form with the continuity correction, Σ F (u_nb − u_P) (OpenFOAM
+        // div(phi,U) − Sp(div(phi),U)); central is then skew-symmetric.
+        let (sm, sp) = (2 * d, 2 * d + 1);
+        let (um_adv, up_adv) = if d == a {
+            (
+                0.5 * (uo + value(mr.val[sm])),
+                0.5 * (uo + value(mr.val[sp])),
+            )
+        } else {
+            let ud = &inp.u[d];
+            let m = &mr.adv[d];
+            let side = |x: u32, y: u32| {
+                if y == NONE {
+                    ud[x as usize]
+                } else {
+                    0.5 * (ud[x as usize] + ud[y as usize])
+                }
+            };
+            (side(m[0], m[1]), side(m[2], m[3]))
+        };
+        let cm = inp.nu * mr.geo[d][0];
+        let cp = inp.nu * mr.geo[d][1];
+        diag += cm + cp;
+        let (mut om, mut op) = (-cm, -cp);
+        let ih = inp.ih[d];
+        if CONV == CENTRAL {
+            op += 0.5 * up_adv * ih;
+            diag -= 0.5 * up_adv * ih;
+            om -= 0.5 * um_adv * ih;
+            diag += 0.5 * um_adv * ih;
+        } else {
+            // upwind: only an inflowing side enters the diagonal (adding ±0 otherwise)
+            let up_in = if up_adv < 0.0 { up_adv } else { 0.0 };
+            let um_in = if um_adv > 0.0 { um_adv } else { 0.0 };
+            op += up_in * ih;
+            diag -= up_in * ih;
+            om -= um_in * ih;
+            diag += um_in * ih;
+            if CONV == LIMITED {
+                // deferred correction: face value u_U + ψ(r)/2 (u_D − u_U), ψ = max(0, min(2r, 1)),
+                // with the old-step velocities on the right-hand side
+                for side in 0..2 {
+                    let slot = 2 * d + side;
+                    let f_out = if side == 1 { up_adv } else { -um_adv };
+                    let vn = value(mr.val[slot]);
+                    let far = mr.far[slot];
+                    let out = f_out > 0.0;
+                    let uu_ = if out { uo } else { vn };
+                    let ud = if out { vn } else { uo };
+                    let uuu = if out {
+                        value(mr.val[2 * d + 1 - side])
+                    } else {
+                        value_far(if far == NONE { ZERO } else { far })
+                    };
+                    let den = ud - uu_;
+                    let psi = (2.0 * (uu_ - uuu) / den).clamp(0.0, 1.0);
+                    // no upwind-upwind value (the neighbour is a wall or fixed), or
+                    // a flat profile: no correction (ψ = 0 subtracts ±0)
+                    let ok = (out || far != NONE) && den.abs() > 1e-300;
+                    let psi = if ok { psi } else { 0.0 };
+                    b -= f_out * 0.5 * psi * den * ih;
+                }
+            }
+        }
+        if FREE {
+            coefs[sm] = om;
+            coefs[sp] = op;
+        } else {
+            for (slot, off) in [(sm, om), (sp, op)] {
+                match mr.kind[slot] {
+                    K_WALL => {}
+                    K_DIAG => diag += off,
+                    K_FIXED => b -= off * ua[mr.val[slot] as usize],
+                    _ => {
+                        coefs[ns] = off;
+                        ns += 1;
+                    }
+                }
+            }
+        }
+    }
+    (diag, coefs, b)
 }
 
 impl FluidSolver {
@@ -250,6 +444,7 @@ impl FluidSolver {
                 dist: vec![[0.0; 6]; nfa],
                 lo: vec![NONE; nfa],
                 hi: vec![NONE; nfa],
+                avg: Vec::new(),
                 pb: vec![f64::NAN; nfa],
                 row: vec![NONE; nfa],
                 rows: Vec::new(),
@@ -289,6 +484,17 @@ impl FluidSolver {
                     }
                 }
             }
+            fs.avg = fs
+                .lo
+                .iter()
+                .zip(&fs.hi)
+                .map(|(&l, &r)| match (l != NONE, r != NONE) {
+                    (true, true) => [l, r],
+                    (true, false) => [l, l],
+                    (false, true) => [r, r],
+                    (false, false) => unreachable!("a face without cells"),
+                })
+                .collect();
             fs.bnd = (0..nfa)
                 .filter(|&f| fs.lo[f] == NONE || fs.hi[f] == NONE)
                 .map(|f| f as u32)
@@ -575,13 +781,16 @@ impl FluidSolver {
                 let gg = &fs.geo[r];
                 rows.push(MomRow {
                     f: fu,
-                    lo,
-                    hi,
+                    avg: fs.avg[f],
+                    interior: lo != NONE && hi != NONE,
                     adv,
                     val,
                     far,
                     kind,
                     geo: std::array::from_fn(|d| [gg[d][0], gg[d][1]]),
+                    free: kind
+                        .iter()
+                        .all(|&k| k != K_WALL && k != K_DIAG && k != K_FIXED),
                 });
             }
             mat.finalize();
@@ -593,6 +802,7 @@ impl FluidSolver {
             w.kf[a] = vec![0.0; fs.rows.len()];
             w.ut[a] = vec![0.0; grid.nfaces(a)];
             w.flux[a] = vec![0.0; grid.nfaces(a)];
+            w.qs[a] = vec![0.0; grid.nfaces(a)];
         }
         self.fixed_bnd.clear();
         for a in 0..3 {
@@ -615,6 +825,7 @@ impl FluidSolver {
             let mut pr = PRow {
                 faces: [[NONE; 2]; 3],
                 outlet: [[NONE; 2]; 3],
+                has_outlet: false,
                 nterms: 0,
                 terms: [PTerm {
                     axis: 0,
@@ -634,6 +845,7 @@ impl FluidSolver {
                     }
                     if fs.lo[f] == NONE || fs.hi[f] == NONE {
                         pr.outlet[a][side] = fs.row[f];
+                        pr.has_outlet = true;
                     }
                     let kind = if other == NONE {
                         0
@@ -894,10 +1106,10 @@ impl FluidSolver {
                 let h = grid.h[a];
                 w.b.clear();
                 w.b.extend(
-                    fs.rows
+                    self.mrows[a]
                         .iter()
                         .zip(&self.rhs[a])
-                        .map(|(&f, &r)| r - grad_p(fs, &self.p, h, f as usize) / rho),
+                        .map(|(mr, &r)| r - row_grad_p(fs, mr, &self.p, h) / rho),
                 );
                 for (x, &f) in w.x[a].iter_mut().zip(&fs.rows) {
                     *x = self.u[a][f as usize];
@@ -954,6 +1166,22 @@ impl FluidSolver {
         for (x, &c) in self.work.pc.iter_mut().zip(&self.pcells) {
             *x = self.p[c as usize];
         }
+        for a in 0..3 {
+            let w = &mut self.work;
+            w.ut[a].copy_from_slice(&self.u[a]);
+            let fs = &self.faces[a];
+            let us = &self.inputs.u_s[a];
+            let faces = self.oa[a].iter().zip(&self.phif[a]);
+            let cells = fs.lo.iter().zip(&fs.hi);
+            for ((qs, (&oa, &pf)), (&l, &r)) in w.qs[a].iter_mut().zip(faces).zip(cells) {
+                *qs = if l != NONE && r != NONE {
+                    let us = 0.5 * (us[l as usize] + us[r as usize]);
+                    oa * (1.0 - pf) * us
+                } else {
+                    -0.0
+                };
+            }
+        }
         for corr in 0..nm.n_correctors {
             let last = corr + 1 == nm.n_correctors;
             let qin = self.corrector_rhs(&grid);
@@ -1000,9 +1228,9 @@ impl FluidSolver {
                 let fs = &self.faces[a];
                 let h = grid.h[a];
                 let (u, ut) = (&mut self.u[a], &w.ut[a]);
-                for (&f, &d) in fs.rows.iter().zip(&self.mom[a].diag) {
-                    let f = f as usize;
-                    let g = grad_p(fs, &self.p, h, f);
+                for (mr, &d) in self.mrows[a].iter().zip(&self.mom[a].diag) {
+                    let f = mr.f as usize;
+                    let g = row_grad_p(fs, mr, &self.p, h);
                     u[f] = ut[f] - g / (rho * d);
                 }
             }
@@ -1060,13 +1288,8 @@ impl FluidSolver {
         let fs = &self.faces[a];
         let phi_in = &self.inputs.phi_f;
         let phif = &mut self.phif[a];
-        for ((pf, &l), &r) in phif.iter_mut().zip(&fs.lo).zip(&fs.hi) {
-            *pf = match (l != NONE, r != NONE) {
-                (true, true) => 0.5 * (phi_in[l as usize] + phi_in[r as usize]),
-                (true, false) => phi_in[l as usize],
-                (false, true) => phi_in[r as usize],
-                (false, false) => 0.0,
-            };
+        for (pf, &[l, r]) in phif.iter_mut().zip(&fs.avg) {
+            *pf = 0.5 * (phi_in[l as usize] + phi_in[r as usize]);
         }
         // pure fluid enters through an inlet (SediFoam: α fixedValue 0 there), so the imposed
         // inlet velocity is superficial whatever the solid fraction of the first cell
@@ -1075,127 +1298,23 @@ impl FluidSolver {
                 phif[f] = 1.0;
             }
         }
-        let phif = &self.phif[a];
-        let force = &self.inputs.force[a];
-        let ua = &self.u[a];
-        // branch-free (selects): the data-dependent branches of the upwind and limiter logic
-        // mispredict often, and the wall/zero tests differ from row to row
-        let value = |i: u32| {
-            let v = ua[if i == ZERO { 0 } else { i as usize }];
-            if i == ZERO {
-                0.0
-            } else {
-                v
-            }
+        let rows = RowInputs {
+            phif: &self.phif[a],
+            force: &self.inputs.force[a],
+            u: &self.u,
+            a,
+            dt,
+            nu,
+            ih: std::array::from_fn(|d| 1.0 / grid.h[d]),
+            accel0: ph.gravity[a] - ph.pressure_gradient[a] / rho,
+            rho,
         };
         let mat = &mut self.mom[a];
-        let ih: [f64; 3] = std::array::from_fn(|d| 1.0 / grid.h[d]);
-        for (((mr, md), mc), rb) in self.mrows[a]
-            .iter()
-            .zip(mat.diag.iter_mut())
-            .zip(mat.coef.iter_mut())
-            .zip(self.rhs[a].iter_mut())
-        {
-            let f = mr.f as usize;
-            let (l, r) = (mr.lo, mr.hi);
-            let pf = phif[f];
-            let sf = match (l != NONE, r != NONE) {
-                (true, true) => 0.5 * (force[l as usize] + force[r as usize]),
-                (true, false) => force[l as usize],
-                (false, true) => force[r as usize],
-                (false, false) => 0.0,
-            };
-            let accel = ph.gravity[a] - ph.pressure_gradient[a] / rho + sf / (rho * pf);
-            let uo = ua[f];
-            let mut diag = 1.0 / dt;
-            let mut b = uo / dt + accel;
-            let mut coefs = [0.0; 6];
-            let mut ns = 0;
-            for d in 0..3 {
-                // Advecting velocities on the -d and +d faces of the momentum control volume
-                // (old step, from face velocities so that they are discretely divergence-free):
-                // flux form with the continuity correction, Σ F (u_nb − u_P) (OpenFOAM
-                // div(phi,U) − Sp(div(phi),U)); central is then skew-symmetric.
-                let (sm, sp) = (2 * d, 2 * d + 1);
-                let (um_adv, up_adv) = if d == a {
-                    (
-                        0.5 * (uo + value(mr.val[sm])),
-                        0.5 * (uo + value(mr.val[sp])),
-                    )
-                } else {
-                    let ud = &self.u[d];
-                    let m = &mr.adv[d];
-                    let side = |x: u32, y: u32| {
-                        if y == NONE {
-                            ud[x as usize]
-                        } else {
-                            0.5 * (ud[x as usize] + ud[y as usize])
-                        }
-                    };
-                    (side(m[0], m[1]), side(m[2], m[3]))
-                };
-                let cm = nu * mr.geo[d][0];
-                let cp = nu * mr.geo[d][1];
-                diag += cm + cp;
-                let (mut om, mut op) = (-cm, -cp);
-                let ih = ih[d];
-                match conv {
-                    Convection::Central => {
-                        op += 0.5 * up_adv * ih;
-                        diag -= 0.5 * up_adv * ih;
-                        om -= 0.5 * um_adv * ih;
-                        diag += 0.5 * um_adv * ih;
-                    }
-                    Convection::Upwind | Convection::LimitedLinear => {
-                        // upwind: only an inflowing side enters the diagonal (adding ±0 otherwise)
-                        let up_in = if up_adv < 0.0 { up_adv } else { 0.0 };
-                        let um_in = if um_adv > 0.0 { um_adv } else { 0.0 };
-                        op += up_in * ih;
-                        diag -= up_in * ih;
-                        om -= um_in * ih;
-                        diag += um_in * ih;
-                        if conv == Convection::LimitedLinear {
-                            // deferred correction: face value u_U + ψ(r)/2 (u_D − u_U), ψ = max(0, min(2r, 1)),
-                            // with the old-step velocities on the right-hand side
-                            for side in 0..2 {
-                                let slot = 2 * d + side;
-                                let f_out = if side == 1 { up_adv } else { -um_adv };
-                                let vn = value(mr.val[slot]);
-                                let far = mr.far[slot];
-                                let out = f_out > 0.0;
-                                let uu_ = if out { uo } else { vn };
-                                let ud = if out { vn } else { uo };
-                                let uuu = if out {
-                                    value(mr.val[2 * d + 1 - side])
-                                } else {
-                                    value(if far == NONE { ZERO } else { far })
-                                };
-                                let den = ud - uu_;
-                                let psi = (2.0 * (uu_ - uuu) / den).clamp(0.0, 1.0);
-                                // no upwind-upwind value (the neighbour is a wall or fixed), or
-                                // a flat profile: no correction (ψ = 0 subtracts ±0)
-                                let ok = (out || far != NONE) && den.abs() > 1e-300;
-                                let psi = if ok { psi } else { 0.0 };
-                                b -= f_out * 0.5 * psi * den * ih;
-                            }
-                        }
-                    }
-                }
-                for (slot, off) in [(sm, om), (sp, op)] {
-                    match mr.kind[slot] {
-                        K_WALL => {}
-                        K_DIAG => diag += off,
-                        K_FIXED => b -= off * ua[mr.val[slot] as usize],
-                        _ => {
-                            coefs[ns] = off;
-                            ns += 1;
-                        }
-                    }
-                }
-            }
-            *md = diag;
-            *mc = coefs;
-            *rb = b;
+        let out = (&mut mat.diag[..], &mut mat.coef[..], &mut self.rhs[a][..]);
+        match conv {
+            Convection::Central => assemble_rows::<CENTRAL>(&self.mrows[a], &rows, out),
+            Convection::Upwind => assemble_rows::<UPWIND>(&self.mrows[a], &rows, out),
+            Convection::LimitedLinear => assemble_rows::<LIMITED>(&self.mrows[a], &rows, out),
         }
     }
 
@@ -1255,28 +1374,21 @@ impl FluidSolver {
             for (x, &f) in x.iter_mut().zip(&fs.rows) {
                 *x = self.u[a][f as usize];
             }
-            self.mom[a].apply_dense(x, au);
-            ut.copy_from_slice(&self.u[a]);
-            for ((((&f, &d), &rhs), &au), &x) in fs
+            // U_t = (b − Σ a_nb u_nb) / a_P on the rows; a fixed face keeps its value (copied
+            // into `ut` once per step, before the first corrector)
+            self.mom[a].apply_offdiag(x, au);
+            for (((&f, &d), &rhs), &h) in fs
                 .rows
                 .iter()
                 .zip(&self.mom[a].diag)
                 .zip(&self.rhs[a])
                 .zip(au.iter())
-                .zip(x.iter())
             {
-                ut[f as usize] = (rhs - au + d * x) / d;
+                ut[f as usize] = (rhs - h) / d;
             }
-            let us = &self.inputs.u_s[a];
-            let cells = fs.lo.iter().zip(&fs.hi);
             let faces = self.oa[a].iter().zip(&self.phif[a]).zip(ut.iter());
-            for ((fl, ((&oa, &pf), &ut)), (&l, &r)) in w.flux[a].iter_mut().zip(faces).zip(cells) {
-                let mut q = oa * pf * ut;
-                if l != NONE && r != NONE {
-                    let us = 0.5 * (us[l as usize] + us[r as usize]);
-                    q += oa * (1.0 - pf) * us;
-                }
-                *fl = q;
+            for ((fl, ((&oa, &pf), &ut)), &qs) in w.flux[a].iter_mut().zip(faces).zip(&w.qs[a]) {
+                *fl = oa * pf * ut + qs;
             }
         }
         let mut qin = 0.0;
@@ -1290,6 +1402,9 @@ impl FluidSolver {
             for a in 0..3 {
                 let [fl, fh] = pr.faces[a];
                 b += flux[a][fl as usize] - flux[a][fh as usize];
+                if !pr.has_outlet {
+                    continue;
+                }
                 for (side, &f) in pr.faces[a].iter().enumerate() {
                     let mrow = pr.outlet[a][side];
                     if mrow != NONE {
@@ -1411,5 +1526,61 @@ impl FluidSolver {
     /// Whether the domain has a fixed-pressure (outlet) boundary.
     pub fn has_outlet(&self) -> bool {
         self.has_outlet
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::bench::{orifice_bench_solver, GrainCloud};
+
+    /// The interior-row copy of the momentum row kernel (no per-slot classification) gives
+    /// bitwise the rows of the general kernel, for every convection scheme, on the orifice grid
+    /// with a moving solid fraction and drag force after some steps (non-trivial velocities).
+    #[test]
+    fn interior_momentum_rows_equal_the_general_kernel_bitwise() {
+        let mut s = orifice_bench_solver().unwrap();
+        let blobs = GrainCloud::default();
+        for k in 0..20 {
+            blobs.apply(&mut s, k);
+            s.step().unwrap();
+        }
+        let ph = s.cfg.physics.clone();
+        let grid = s.grid;
+        let mut free_rows = 0;
+        for a in 0..3 {
+            let inp = RowInputs {
+                phif: &s.phif[a],
+                force: &s.inputs.force[a],
+                u: &s.u,
+                a,
+                dt: s.cfg.numerics.dt,
+                nu: ph.nu,
+                ih: std::array::from_fn(|d| 1.0 / grid.h[d]),
+                accel0: ph.gravity[a] - ph.pressure_gradient[a] / ph.rho,
+                rho: ph.rho,
+            };
+            for mr in s.mrows[a].iter().filter(|m| m.free) {
+                free_rows += 1;
+                let bits = |(d, c, b): (f64, [f64; 6], f64)| {
+                    (d.to_bits(), c.map(f64::to_bits), b.to_bits())
+                };
+                assert_eq!(
+                    bits(mom_row::<CENTRAL, true>(mr, &inp)),
+                    bits(mom_row::<CENTRAL, false>(mr, &inp))
+                );
+                assert_eq!(
+                    bits(mom_row::<UPWIND, true>(mr, &inp)),
+                    bits(mom_row::<UPWIND, false>(mr, &inp))
+                );
+                assert_eq!(
+                    bits(mom_row::<LIMITED, true>(mr, &inp)),
+                    bits(mom_row::<LIMITED, false>(mr, &inp))
+                );
+            }
+        }
+        // the fast path covers a good share of the rows on this grid
+        let rows: usize = s.mrows.iter().map(|m| m.len()).sum();
+        assert!(free_rows * 3 > rows, "{free_rows} interior rows of {rows}");
     }
 }
