@@ -28,6 +28,38 @@ fn coords(n: [usize; 3], k: usize) -> [usize; 3] {
 /// One multigrid level: an `n[0] × n[1] × n[2]` box. Vectors over the box are stored with `pad`
 /// (= n[0] n[1]) zeros before and after the cells, so that the six neighbours of every cell can be
 /// read without bounds logic.
+/// The slices of one x-line of a Gauss–Seidel sweep ([`Level::sweep`]): the line (mutable),
+/// its ±s1 and ±s2 neighbours, the values just west and east of it, and b, 1/diag and the
+/// pre-divided couplings over the line.
+#[allow(clippy::type_complexity)]
+fn sweep_line<'x, 'b>(
+    x: &'x mut [f64],
+    b: &'b [f64],
+    inv: &'b [f64],
+    sc: &'b [[f64; 6]],
+    (p, s1, s2): (usize, usize, usize),
+    k0: usize,
+    k1: usize,
+) -> (
+    &'x mut [f64],
+    (&'x [f64], &'x [f64]),
+    (&'x [f64], &'x [f64]),
+    (f64, f64),
+    (&'b [f64], &'b [f64], &'b [[f64; 6]]),
+) {
+    let (i0, i1, len) = (p + k0, p + k1, k1 - k0);
+    let (lower, upper) = x.split_at_mut(i0);
+    let (cur, rest) = upper.split_at_mut(len);
+    let (rest, lower): (&'x [f64], &'x [f64]) = (rest, lower);
+    (
+        cur,
+        (&rest[s1 - len..s1], &lower[i0 - s1..i1 - s1]),
+        (&rest[s2 - len..s2], &lower[i0 - s2..i1 - s2]),
+        (lower[i0 - 1], rest[0]),
+        (&b[i0..i1], &inv[k0..k1], &sc[k0..k1]),
+    )
+}
+
 #[derive(Debug, Clone)]
 struct Level {
     n: [usize; 3],
@@ -140,38 +172,54 @@ impl Level {
     fn sweep(&self, b: &[f64], x: &mut [f64], forward: bool) {
         let p = self.pad;
         let [_, s1, s2] = self.strides();
-        let inv = &self.inv;
+        // Each x-line is updated through slices of exactly its length (the line itself, its
+        // neighbours ±s1, ±s2 and the coefficients), so the loops run without bounds checks.
+        // A line is at most n_x = s1 ≤ s2 long: the −s1/−s2 neighbours lie before it, the
+        // +s1/+s2 neighbours after it. Same arithmetic, in the same order, as a plain indexed loop.
+        let geo = (p, s1, s2);
         if forward {
             for &(k0, k1) in &self.lines {
-                let mut xw = x[p + k0 - 1];
-                for k in k0..k1 {
-                    let i = p + k;
-                    let c = &self.sc[k];
-                    let o = b[i] * inv[k]
-                        - c[1] * x[i + 1]
-                        - c[3] * x[i + s1]
-                        - c[2] * x[i - s1]
-                        - c[5] * x[i + s2]
-                        - c[4] * x[i - s2];
+                let (cur, (xn, xs), (xt, xb), (west, east), (bl, il, cl)) =
+                    sweep_line(x, b, &self.inv, &self.sc, geo, k0, k1);
+                let len = cur.len();
+                // equal lengths, visible to the compiler: no bounds checks in the loop
+                let (xn, xs, xt, xb) = (&xn[..len], &xs[..len], &xt[..len], &xb[..len]);
+                let (bl, il, cl) = (&bl[..len], &il[..len], &cl[..len]);
+                let mut xw = west;
+                for j in 0..len {
+                    let xe = if j + 1 < len { cur[j + 1] } else { east };
+                    let c = &cl[j];
+                    let o = bl[j] * il[j]
+                        - c[1] * xe
+                        - c[3] * xn[j]
+                        - c[2] * xs[j]
+                        - c[5] * xt[j]
+                        - c[4] * xb[j];
                     let v = o - c[0] * xw;
-                    x[i] = v;
+                    cur[j] = v;
                     xw = v;
                 }
             }
         } else {
             for &(k0, k1) in self.lines.iter().rev() {
-                let mut xe = x[p + k1];
-                for k in (k0..k1).rev() {
-                    let i = p + k;
-                    let c = &self.sc[k];
-                    let o = b[i] * inv[k]
-                        - c[0] * x[i - 1]
-                        - c[3] * x[i + s1]
-                        - c[2] * x[i - s1]
-                        - c[5] * x[i + s2]
-                        - c[4] * x[i - s2];
+                let (cur, (xn, xs), (xt, xb), (west, east), (bl, il, cl)) =
+                    sweep_line(x, b, &self.inv, &self.sc, geo, k0, k1);
+                let len = cur.len();
+                // equal lengths, visible to the compiler: no bounds checks in the loop
+                let (xn, xs, xt, xb) = (&xn[..len], &xs[..len], &xt[..len], &xb[..len]);
+                let (bl, il, cl) = (&bl[..len], &il[..len], &cl[..len]);
+                let mut xe = east;
+                for j in (0..len).rev() {
+                    let xw = if j > 0 { cur[j - 1] } else { west };
+                    let c = &cl[j];
+                    let o = bl[j] * il[j]
+                        - c[0] * xw
+                        - c[3] * xn[j]
+                        - c[2] * xs[j]
+                        - c[5] * xt[j]
+                        - c[4] * xb[j];
                     let v = o - c[1] * xe;
-                    x[i] = v;
+                    cur[j] = v;
                     xe = v;
                 }
             }
@@ -598,8 +646,9 @@ impl BoxPcg {
             } else {
                 let beta = rho / rho_old;
                 for &(k0, k1) in lines {
-                    for k in p + k0..p + k1 {
-                        pv[k] = z[k] + beta * pv[k];
+                    let (a, b) = (p + k0, p + k1);
+                    for (pk, &zk) in pv[a..b].iter_mut().zip(&z[a..b]) {
+                        *pk = zk + beta * *pk;
                     }
                 }
             }
@@ -612,10 +661,13 @@ impl BoxPcg {
             let alpha = rho / pq;
             let mut acc = [0.0f64; 4];
             for &(k0, k1) in lines {
-                for k in p + k0..p + k1 {
-                    x[k] += alpha * pv[k];
-                    r[k] -= alpha * q[k];
-                    acc[k & 3] += r[k].abs();
+                let (a, b) = (p + k0, p + k1);
+                let xr = x[a..b].iter_mut().zip(r[a..b].iter_mut());
+                let pq = pv[a..b].iter().zip(&q[a..b]);
+                for (j, ((xk, rk), (&pk, &qk))) in xr.zip(pq).enumerate() {
+                    *xk += alpha * pk;
+                    *rk -= alpha * qk;
+                    acc[(a + j) & 3] += rk.abs();
                 }
             }
             sa = (acc[0] + acc[1]) + (acc[2] + acc[3]);
