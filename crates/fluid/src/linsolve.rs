@@ -102,6 +102,43 @@ impl Stencil {
             *yi = s;
         }
     }
+    /// For a matrix without NONE slots: writes A x into `ax` and returns the OpenFOAM
+    /// normalisation factor of [`norm_factor`] and Σ|b − A x|, in one pass over the rows
+    /// (bitwise the separate row-sum, product, normalisation and residual passes).
+    fn residual_and_norm_dense(&self, x: &[f64], b: &[f64], ax: &mut [f64]) -> (f64, f64) {
+        let n = self.len();
+        let xm = x.iter().sum::<f64>() / x.len().max(1) as f64;
+        let (mut nf, mut sa) = (1e-20, -0.0);
+        let rows = self.diag.iter().zip(&self.nb).zip(&self.coef);
+        let xb = x[..n].iter().zip(&b[..n]);
+        for (((&d, nb), c), (yi, (&xi, &bi))) in rows.zip(ax[..n].iter_mut().zip(xb)) {
+            let mut s = d * xi;
+            let mut rs = -0.0;
+            for q in 0..6 {
+                s += c[q] * x[nb[q] as usize];
+                rs += c[q];
+            }
+            let axr = (d + rs) * xm;
+            nf += (s - axr).abs() + (bi - axr).abs();
+            sa += (bi - s).abs();
+            *yi = s;
+        }
+        (nf, sa)
+    }
+    /// Σ|b − A x| for a matrix without NONE slots (A x in row order, as [`Stencil::apply_dense`]).
+    fn residual_sum_dense(&self, x: &[f64], b: &[f64]) -> f64 {
+        let n = self.len();
+        let mut sa = -0.0;
+        let rows = self.diag.iter().zip(&self.nb).zip(&self.coef);
+        for (((&d, nb), c), (&xi, &bi)) in rows.zip(x[..n].iter().zip(&b[..n])) {
+            let mut s = d * xi;
+            for q in 0..6 {
+                s += c[q] * x[nb[q] as usize];
+            }
+            sa += (bi - s).abs();
+        }
+        sa
+    }
     /// Σ_j A_ij (row sums), used by the normalisation.
     fn row_sums(&self) -> Vec<f64> {
         let mut v = Vec::new();
@@ -426,6 +463,34 @@ mod tests {
             }
         }
         a
+    }
+
+    /// The one-pass residual and normalisation of the SGS solver equal the separate row-sum,
+    /// product, normalisation and residual passes bitwise (non-symmetric, varying coefficients).
+    #[test]
+    fn fused_residual_and_norm_equal_the_separate_passes_bitwise() {
+        let mut a = poisson(7);
+        for (i, (d, c)) in a.diag.iter_mut().zip(a.coef.iter_mut()).enumerate() {
+            *d = 6.0 + (i % 5) as f64 * 0.37;
+            for (q, v) in c.iter_mut().enumerate() {
+                *v *= 1.0 + 0.1 * ((i * 7 + q * 3) % 11) as f64;
+            }
+        }
+        a.finalize();
+        let n = a.len();
+        let x: Vec<f64> = (0..n).map(|i| ((i * 37) % 11) as f64 * 0.3 - 1.1).collect();
+        let b: Vec<f64> = (0..n).map(|i| ((i * 13) % 7) as f64 - 2.9).collect();
+        let (mut rs, mut ax) = (Vec::new(), vec![0.0; n]);
+        a.row_sums_into(&mut rs);
+        a.apply_dense(&x, &mut ax);
+        let nf = norm_factor(&a, &x, &b, &ax, &rs);
+        let sa = (0..n).map(|i| (b[i] - ax[i]).abs()).sum::<f64>();
+        let mut ax2 = vec![0.0; n];
+        let (nf2, sa2) = a.residual_and_norm_dense(&x, &b, &mut ax2);
+        assert_eq!(nf.to_bits(), nf2.to_bits());
+        assert_eq!(sa.to_bits(), sa2.to_bits());
+        assert!(ax.iter().zip(&ax2).all(|(p, q)| p.to_bits() == q.to_bits()));
+        assert_eq!(sa.to_bits(), a.residual_sum_dense(&x, &b).to_bits());
     }
 
     #[test]
@@ -1169,10 +1234,16 @@ fn sgs_inner(
             a.apply(x, y);
         }
     };
-    a.row_sums_into(rs);
-    apply(x, r);
-    let nf = norm_factor(a, x, b, r, rs);
-    let res0 = (0..n).map(|i| (b[i] - r[i]).abs()).sum::<f64>() / nf;
+    let (nf, sa0) = if dense {
+        // one pass: A x, the row sums, the normalisation factor and Σ|b − A x|
+        a.residual_and_norm_dense(x, b, r)
+    } else {
+        a.row_sums_into(rs);
+        apply(x, r);
+        let nf = norm_factor(a, x, b, r, rs);
+        (nf, (0..n).map(|i| (b[i] - r[i]).abs()).sum::<f64>())
+    };
+    let res0 = sa0 / nf;
     let mut history = vec![res0];
     if res0 <= tol.tol {
         return Ok(SolveStats {
@@ -1186,8 +1257,13 @@ fn sgs_inner(
     for it in 1..=max_sweeps {
         gs_sweep(a, inv, b, x, true);
         gs_sweep(a, inv, b, x, false);
-        apply(x, r);
-        let res = (0..n).map(|i| (b[i] - r[i]).abs()).sum::<f64>() / nf;
+        let sa = if dense {
+            a.residual_sum_dense(x, b)
+        } else {
+            apply(x, r);
+            (0..n).map(|i| (b[i] - r[i]).abs()).sum::<f64>()
+        };
+        let res = sa / nf;
         history.push(res);
         if !res.is_finite() {
             break;

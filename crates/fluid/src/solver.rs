@@ -229,6 +229,27 @@ fn grad_p(fs: &FaceSet, p: &[f64], h: f64, f: usize) -> f64 {
     }
 }
 
+/// Whether every value is finite (no early exit, so the loop vectorises).
+fn all_finite(v: &[f64]) -> bool {
+    v.iter().fold(true, |ok, x| ok & x.is_finite())
+}
+
+/// max |v| (NaN ignored, as `f64::max`; 0 for an empty slice), in four lanes so that the loop
+/// vectorises; the maximum does not depend on the order.
+fn max_abs(v: &[f64]) -> f64 {
+    let mut m = [0.0f64; 4];
+    let c = v.chunks_exact(4);
+    for (l, x) in c.remainder().iter().enumerate() {
+        m[l] = m[l].max(x.abs());
+    }
+    for x in c {
+        for l in 0..4 {
+            m[l] = m[l].max(x[l].abs());
+        }
+    }
+    m[0].max(m[1]).max(m[2].max(m[3]))
+}
+
 /// The per-step inputs of the momentum rows of one axis.
 struct RowInputs<'a> {
     phif: &'a [f64],
@@ -1017,7 +1038,14 @@ impl FluidSolver {
                 msg: format!("every field needs {nc} cells"),
             });
         }
-        if let Some(c) = inp.phi_f.iter().position(|&x| !(x > 0.0 && x <= 1.0)) {
+        let phi_ok = inp
+            .phi_f
+            .iter()
+            .fold(true, |ok, &x| ok & (x > 0.0 && x <= 1.0));
+        if let Some(c) = (!phi_ok)
+            .then(|| inp.phi_f.iter().position(|&x| !(x > 0.0 && x <= 1.0)))
+            .flatten()
+        {
             return Err(FluidError::Input {
                 what: "phi_f",
                 msg: format!("cell {c} has φ_f = {} outside (0, 1]", inp.phi_f[c]),
@@ -1027,7 +1055,7 @@ impl FluidSolver {
             .u_s
             .iter()
             .chain(inp.force.iter())
-            .any(|v| v.iter().any(|x| !x.is_finite()))
+            .any(|v| !all_finite(v))
         {
             return Err(FluidError::Input {
                 what: "u_s/force",
@@ -1041,7 +1069,7 @@ impl FluidSolver {
     pub fn courant(&self) -> f64 {
         let dt = self.cfg.numerics.dt;
         (0..3)
-            .map(|a| self.u[a].iter().fold(0.0f64, |m, v| m.max(v.abs())) * dt / self.grid.h[a])
+            .map(|a| max_abs(&self.u[a]) * dt / self.grid.h[a])
             .fold(0.0, f64::max)
     }
 
@@ -1235,9 +1263,7 @@ impl FluidSolver {
                 }
             }
         }
-        if self.u.iter().any(|v| v.iter().any(|x| !x.is_finite()))
-            || self.p.iter().any(|x| !x.is_finite())
-        {
+        if self.u.iter().any(|v| !all_finite(v)) || !all_finite(&self.p) {
             return Err(FluidError::NonFinite {
                 step,
                 what: "velocity or pressure",
@@ -1533,6 +1559,25 @@ impl FluidSolver {
 mod tests {
     use super::*;
     use crate::bench::{orifice_bench_solver, GrainCloud};
+
+    #[test]
+    fn max_abs_and_all_finite_match_the_plain_loops() {
+        for n in 0..11 {
+            let mut v: Vec<f64> = (0..n).map(|i| (i as f64 - 4.3) * 1.7).collect();
+            let plain = v.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+            assert_eq!(max_abs(&v), plain);
+            assert!(all_finite(&v));
+            if n > 2 {
+                v[n - 2] = f64::NAN;
+                // NaN is ignored by the maximum, as by f64::max, and caught by all_finite
+                let plain = v.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+                assert_eq!(max_abs(&v), plain);
+                assert!(!all_finite(&v));
+                v[n - 2] = f64::NEG_INFINITY;
+                assert!(!all_finite(&v));
+            }
+        }
+    }
 
     /// The interior-row copy of the momentum row kernel (no per-slot classification) gives
     /// bitwise the rows of the general kernel, for every convection scheme, on the orifice grid
