@@ -539,14 +539,16 @@ impl BoxPcg {
         let pc = self.levels[l + 1].pad;
         bc.iter_mut().for_each(|v| *v = 0.0);
         for &(k0, k1) in &lv.lines {
-            for k in k0..k1 {
-                bc[pc + lv.agg[k] as usize] += b[p + k] - ax[p + k];
+            let fine = b[p + k0..p + k1].iter().zip(&ax[p + k0..p + k1]);
+            for (&ag, (&bk, &ak)) in lv.agg[k0..k1].iter().zip(fine) {
+                bc[pc + ag as usize] += bk - ak;
             }
         }
         self.vcycle(l + 1, bc, xc, rest);
         for &(k0, k1) in &lv.lines {
-            for k in k0..k1 {
-                x[p + k] += MG_OVER_CORRECTION * xc[pc + lv.agg[k] as usize] * lv.mask[k];
+            let coarse = lv.agg[k0..k1].iter().zip(&lv.mask[k0..k1]);
+            for (xk, (&ag, &m)) in x[p + k0..p + k1].iter_mut().zip(coarse) {
+                *xk += MG_OVER_CORRECTION * xc[pc + ag as usize] * m;
             }
         }
         for _ in 0..MG_SWEEPS {
