@@ -38,6 +38,10 @@ pub fn bench(steps: Option<usize>, threads: &str, json: bool) -> Result<i32> {
                 100.0 * b.coupling_fraction,
                 b.coupled_over_dem_only
             );
+            println!(
+                "  neighbour-list builds per coupling step: {:.2} coupled, {:.2} DEM alone",
+                b.rebuilds_per_coupling_step, b.dem_only_rebuilds_per_coupling_step
+            );
         }
         rows.push(b);
     }

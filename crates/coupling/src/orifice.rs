@@ -169,6 +169,9 @@ pub struct CoupledBench {
     pub dem_only_s_per_sim_s: f64,
     pub coupling_fraction: f64,
     pub coupled_over_dem_only: f64,
+    /// DEM neighbour-list builds per coupling step, coupled and in the DEM-alone run.
+    pub rebuilds_per_coupling_step: f64,
+    pub dem_only_rebuilds_per_coupling_step: f64,
     pub threads: usize,
 }
 
@@ -184,6 +187,7 @@ pub fn bench_coupled(
         sys.step()?;
     }
     let before = sys.split;
+    let rebuilds0 = sys.dem.state.rebuilds;
     let t0 = std::time::Instant::now();
     for _ in 0..steps {
         sys.step()?;
@@ -201,6 +205,9 @@ pub fn bench_coupled(
     let t1 = std::time::Instant::now();
     dem.run(n_dem)?;
     let dem_only = t1.elapsed().as_secs_f64();
+    let per_step = |r: u64| r as f64 / steps.max(1) as f64;
+    let dem_only_rebuilds = per_step(dem.state.rebuilds - sys.dem.state.rebuilds);
+    let rebuilds = per_step(sys.dem.state.rebuilds - rebuilds0);
     let p = &sys.dem.state.p;
     Ok(CoupledBench {
         moving_particles: p.n_moving(),
@@ -218,6 +225,8 @@ pub fn bench_coupled(
         dem_only_s_per_sim_s: dem_only / sim,
         coupling_fraction: cpl_s / wall,
         coupled_over_dem_only: wall / dem_only,
+        rebuilds_per_coupling_step: rebuilds,
+        dem_only_rebuilds_per_coupling_step: dem_only_rebuilds,
         threads: sys.dem.threads(),
     })
 }
