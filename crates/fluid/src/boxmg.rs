@@ -25,41 +25,61 @@ fn coords(n: [usize; 3], k: usize) -> [usize; 3] {
     [k % n[0], (k / n[0]) % n[1], k / (n[0] * n[1])]
 }
 
-/// One multigrid level: an `n[0] × n[1] × n[2]` box. Vectors over the box are stored with `pad`
-/// (= n[0] n[1]) zeros before and after the cells, so that the six neighbours of every cell can be
-/// read without bounds logic.
-/// The slices of one x-line of a Gauss–Seidel sweep ([`Level::sweep`]): the line (mutable),
-/// its ±s1 and ±s2 neighbours, the values just west and east of it, and b, 1/diag and the
-/// pre-divided couplings over the line.
-#[allow(clippy::type_complexity)]
-fn sweep_line<'x, 'b>(
-    x: &'x mut [f64],
-    b: &'b [f64],
-    inv: &'b [f64],
-    sc: &'b [[f64; 6]],
+/// One x-line `k0..k1` of a Gauss–Seidel sweep ([`Level::sweep`]), forward (west to east) or
+/// backward. The line is updated through slices of exactly its length (the line, its ±s1 and ±s2
+/// neighbours, b, 1/diag and the pre-divided couplings), so the loop runs without bounds checks:
+/// a line is at most n_x = s1 ≤ s2 long, so its −s1/−s2 neighbours lie before it and its
+/// +s1/+s2 neighbours after it. The just-updated neighbour along the line is carried in a
+/// register, so the loop-carried chain is one multiply-add.
+fn sweep_line<const FORWARD: bool>(
+    x: &mut [f64],
+    (b, inv, sc): (&[f64], &[f64], &[[f64; 6]]),
     (p, s1, s2): (usize, usize, usize),
-    k0: usize,
-    k1: usize,
-) -> (
-    &'x mut [f64],
-    (&'x [f64], &'x [f64]),
-    (&'x [f64], &'x [f64]),
-    (f64, f64),
-    (&'b [f64], &'b [f64], &'b [[f64; 6]]),
+    (k0, k1): (usize, usize),
 ) {
     let (i0, i1, len) = (p + k0, p + k1, k1 - k0);
     let (lower, upper) = x.split_at_mut(i0);
     let (cur, rest) = upper.split_at_mut(len);
-    let (rest, lower): (&'x [f64], &'x [f64]) = (rest, lower);
-    (
-        cur,
-        (&rest[s1 - len..s1], &lower[i0 - s1..i1 - s1]),
-        (&rest[s2 - len..s2], &lower[i0 - s2..i1 - s2]),
-        (lower[i0 - 1], rest[0]),
-        (&b[i0..i1], &inv[k0..k1], &sc[k0..k1]),
-    )
+    let (west, east) = (lower[i0 - 1], rest[0]);
+    // equal lengths, visible to the compiler
+    let (xn, xt) = (&rest[s1 - len..s1], &rest[s2 - len..s2]);
+    let (xs, xb) = (
+        &lower[i0 - s1..i1 - s1][..len],
+        &lower[i0 - s2..i1 - s2][..len],
+    );
+    let (xn, xt) = (&xn[..len], &xt[..len]);
+    let (bl, il, cl) = (&b[i0..i1][..len], &inv[k0..k1][..len], &sc[k0..k1][..len]);
+    // the update of cell j from its not yet updated neighbour along the line (`ahead`) and the
+    // just updated one (`carried`): forward, east is ahead (c[1]) and west carried (c[0])
+    let (ia, ic) = if FORWARD { (1, 0) } else { (0, 1) };
+    let update = |j: usize, ahead: f64, carried: f64| {
+        let c = &cl[j];
+        let o = bl[j] * il[j]
+            - c[ia] * ahead
+            - c[3] * xn[j]
+            - c[2] * xs[j]
+            - c[5] * xt[j]
+            - c[4] * xb[j];
+        o - c[ic] * carried
+    };
+    if FORWARD {
+        let mut xw = west;
+        for j in 0..len {
+            xw = update(j, if j + 1 < len { cur[j + 1] } else { east }, xw);
+            cur[j] = xw;
+        }
+    } else {
+        let mut xe = east;
+        for j in (0..len).rev() {
+            xe = update(j, if j > 0 { cur[j - 1] } else { west }, xe);
+            cur[j] = xe;
+        }
+    }
 }
 
+/// One multigrid level: an `n[0] × n[1] × n[2]` box. Vectors over the box are stored with `pad`
+/// (= n[0] n[1]) zeros before and after the cells, so that the six neighbours of every cell can be
+/// read without bounds logic.
 #[derive(Debug, Clone)]
 struct Level {
     n: [usize; 3],
@@ -166,62 +186,19 @@ impl Level {
         }
     }
 
-    /// One Gauss–Seidel sweep in cell order (forward) or reverse order; b and x padded. The
-    /// just-updated x neighbour is carried in a register and the couplings are pre-divided by the
-    /// diagonal (`sc`), so the loop-carried chain is one multiply-add.
+    /// One Gauss–Seidel sweep in cell order (forward) or reverse order, line by line
+    /// ([`sweep_line`]); b and x padded, the couplings pre-divided by the diagonal (`sc`).
     fn sweep(&self, b: &[f64], x: &mut [f64], forward: bool) {
-        let p = self.pad;
         let [_, s1, s2] = self.strides();
-        // Each x-line is updated through slices of exactly its length (the line itself, its
-        // neighbours ±s1, ±s2 and the coefficients), so the loops run without bounds checks.
-        // A line is at most n_x = s1 ≤ s2 long: the −s1/−s2 neighbours lie before it, the
-        // +s1/+s2 neighbours after it. Same arithmetic, in the same order, as a plain indexed loop.
-        let geo = (p, s1, s2);
+        let geo = (self.pad, s1, s2);
+        let coef = (b, &self.inv[..], &self.sc[..]);
         if forward {
-            for &(k0, k1) in &self.lines {
-                let (cur, (xn, xs), (xt, xb), (west, east), (bl, il, cl)) =
-                    sweep_line(x, b, &self.inv, &self.sc, geo, k0, k1);
-                let len = cur.len();
-                // equal lengths, visible to the compiler: no bounds checks in the loop
-                let (xn, xs, xt, xb) = (&xn[..len], &xs[..len], &xt[..len], &xb[..len]);
-                let (bl, il, cl) = (&bl[..len], &il[..len], &cl[..len]);
-                let mut xw = west;
-                for j in 0..len {
-                    let xe = if j + 1 < len { cur[j + 1] } else { east };
-                    let c = &cl[j];
-                    let o = bl[j] * il[j]
-                        - c[1] * xe
-                        - c[3] * xn[j]
-                        - c[2] * xs[j]
-                        - c[5] * xt[j]
-                        - c[4] * xb[j];
-                    let v = o - c[0] * xw;
-                    cur[j] = v;
-                    xw = v;
-                }
+            for &line in &self.lines {
+                sweep_line::<true>(x, coef, geo, line);
             }
         } else {
-            for &(k0, k1) in self.lines.iter().rev() {
-                let (cur, (xn, xs), (xt, xb), (west, east), (bl, il, cl)) =
-                    sweep_line(x, b, &self.inv, &self.sc, geo, k0, k1);
-                let len = cur.len();
-                // equal lengths, visible to the compiler: no bounds checks in the loop
-                let (xn, xs, xt, xb) = (&xn[..len], &xs[..len], &xt[..len], &xb[..len]);
-                let (bl, il, cl) = (&bl[..len], &il[..len], &cl[..len]);
-                let mut xe = east;
-                for j in (0..len).rev() {
-                    let xw = if j > 0 { cur[j - 1] } else { west };
-                    let c = &cl[j];
-                    let o = bl[j] * il[j]
-                        - c[0] * xw
-                        - c[3] * xn[j]
-                        - c[2] * xs[j]
-                        - c[5] * xt[j]
-                        - c[4] * xb[j];
-                    let v = o - c[1] * xe;
-                    cur[j] = v;
-                    xe = v;
-                }
+            for &line in self.lines.iter().rev() {
+                sweep_line::<false>(x, coef, geo, line);
             }
         }
     }

@@ -250,6 +250,22 @@ fn max_abs(v: &[f64]) -> f64 {
     m[0].max(m[1]).max(m[2].max(m[3]))
 }
 
+/// u[a] at value source `i`: a face, or ZERO (a no-slip wall); `FREE`: `i` is known to be a
+/// face. Branch-free (a select): the data-dependent branches of the upwind and limiter logic
+/// mispredict often, and the wall/zero tests differ from row to row.
+#[inline(always)]
+fn face_value<const FREE: bool>(ua: &[f64], i: u32) -> f64 {
+    if FREE {
+        return ua[i as usize];
+    }
+    let v = ua[if i == ZERO { 0 } else { i as usize }];
+    if i == ZERO {
+        0.0
+    } else {
+        v
+    }
+}
+
 /// The per-step inputs of the momentum rows of one axis.
 struct RowInputs<'a> {
     phif: &'a [f64],
@@ -262,6 +278,29 @@ struct RowInputs<'a> {
     /// g_a − (∇p_imposed)_a / ρ.
     accel0: f64,
     rho: f64,
+}
+
+impl<'a> RowInputs<'a> {
+    /// The inputs of axis `a` from the solver's face φ_f, force density and velocities.
+    fn new(
+        (phif, force, u): (&'a [f64], &'a [f64], &'a [Vec<f64>; 3]),
+        a: usize,
+        grid: &Grid,
+        dt: f64,
+        ph: &crate::Physics,
+    ) -> Self {
+        RowInputs {
+            phif,
+            force,
+            u,
+            a,
+            dt,
+            nu: ph.nu,
+            ih: std::array::from_fn(|d| 1.0 / grid.h[d]),
+            accel0: ph.gravity[a] - ph.pressure_gradient[a] / ph.rho,
+            rho: ph.rho,
+        }
+    }
 }
 
 /// Convection schemes as const parameters of [`assemble_rows`] (one compiled loop per scheme).
@@ -301,28 +340,9 @@ fn assemble_rows<const CONV: u8>(
 fn mom_row<const CONV: u8, const FREE: bool>(mr: &MomRow, inp: &RowInputs) -> (f64, [f64; 6], f64) {
     let a = inp.a;
     let ua = &inp.u[a][..];
-    // branch-free (selects): the data-dependent branches of the upwind and limiter logic
-    // mispredict often, and the wall/zero tests differ from row to row
-    let value = |i: u32| {
-        if FREE {
-            // a free neighbour is always a face (never ZERO)
-            return ua[i as usize];
-        }
-        let v = ua[if i == ZERO { 0 } else { i as usize }];
-        if i == ZERO {
-            0.0
-        } else {
-            v
-        }
-    };
-    let value_far = |i: u32| {
-        let v = ua[if i == ZERO { 0 } else { i as usize }];
-        if i == ZERO {
-            0.0
-        } else {
-            v
-        }
-    };
+    // a free neighbour is always a face (never ZERO); a value beyond it may be ZERO
+    let value = |i: u32| face_value::<FREE>(ua, i);
+    let value_far = |i: u32| face_value::<false>(ua, i);
     let f = mr.f as usize;
     let [l, r] = mr.avg;
     let pf = inp.phif[f];
@@ -1038,14 +1058,10 @@ impl FluidSolver {
                 msg: format!("every field needs {nc} cells"),
             });
         }
-        let phi_ok = inp
-            .phi_f
-            .iter()
-            .fold(true, |ok, &x| ok & (x > 0.0 && x <= 1.0));
-        if let Some(c) = (!phi_ok)
-            .then(|| inp.phi_f.iter().position(|&x| !(x > 0.0 && x <= 1.0)))
-            .flatten()
-        {
+        // a branch-free pass first (it vectorises); the bad cell is searched only on failure
+        let in_range = |x: f64| x > 0.0 && x <= 1.0;
+        if !inp.phi_f.iter().fold(true, |ok, &x| ok & in_range(x)) {
+            let c = inp.phi_f.iter().position(|&x| !in_range(x)).unwrap_or(0);
             return Err(FluidError::Input {
                 what: "phi_f",
                 msg: format!("cell {c} has φ_f = {} outside (0, 1]", inp.phi_f[c]),
@@ -1095,7 +1111,6 @@ impl FluidSolver {
         let ph = self.cfg.physics.clone();
         let dt = nm.dt;
         let rho = ph.rho;
-        let nu = ph.nu;
         let step = self.step + 1;
         let t_new = self.time + dt;
         let courant = self.courant();
@@ -1123,7 +1138,7 @@ impl FluidSolver {
 
         // ---- face φ_f and momentum assembly (compact rows = unknown faces) ----
         for a in 0..3 {
-            self.assemble_momentum(a, dt, rho, nu, &ph);
+            self.assemble_momentum(a, dt, &ph);
         }
 
         // ---- momentum predictor ----
@@ -1308,7 +1323,7 @@ impl FluidSolver {
     }
 
     /// Face φ_f of axis `a` and the momentum matrix and right-hand side of its unknown faces.
-    fn assemble_momentum(&mut self, a: usize, dt: f64, rho: f64, nu: f64, ph: &crate::Physics) {
+    fn assemble_momentum(&mut self, a: usize, dt: f64, ph: &crate::Physics) {
         let grid = self.grid;
         let conv = self.cfg.numerics.convection;
         let fs = &self.faces[a];
@@ -1324,17 +1339,8 @@ impl FluidSolver {
                 phif[f] = 1.0;
             }
         }
-        let rows = RowInputs {
-            phif: &self.phif[a],
-            force: &self.inputs.force[a],
-            u: &self.u,
-            a,
-            dt,
-            nu,
-            ih: std::array::from_fn(|d| 1.0 / grid.h[d]),
-            accel0: ph.gravity[a] - ph.pressure_gradient[a] / rho,
-            rho,
-        };
+        let fields = (&self.phif[a][..], &self.inputs.force[a][..], &self.u);
+        let rows = RowInputs::new(fields, a, &grid, dt, ph);
         let mat = &mut self.mom[a];
         let out = (&mut mat.diag[..], &mut mat.coef[..], &mut self.rhs[a][..]);
         match conv {
@@ -1594,17 +1600,8 @@ mod tests {
         let grid = s.grid;
         let mut free_rows = 0;
         for a in 0..3 {
-            let inp = RowInputs {
-                phif: &s.phif[a],
-                force: &s.inputs.force[a],
-                u: &s.u,
-                a,
-                dt: s.cfg.numerics.dt,
-                nu: ph.nu,
-                ih: std::array::from_fn(|d| 1.0 / grid.h[d]),
-                accel0: ph.gravity[a] - ph.pressure_gradient[a] / ph.rho,
-                rho: ph.rho,
-            };
+            let fields = (&s.phif[a][..], &s.inputs.force[a][..], &s.u);
+            let inp = RowInputs::new(fields, a, &grid, s.cfg.numerics.dt, &ph);
             for mr in s.mrows[a].iter().filter(|m| m.free) {
                 free_rows += 1;
                 let bits = |(d, c, b): (f64, [f64; 6], f64)| {
