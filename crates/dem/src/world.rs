@@ -15,7 +15,7 @@ use jamflow_core::vec3::V3;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use crate::contact::{ContactForce, ContactModel, Kin};
+use crate::contact::{lanes, ContactForce, ContactModel, Kin, Kin4, Lanes};
 use crate::neighbor::{self, BoxDims, BuildInput, NeighborList};
 use crate::particles::{Particles, State};
 use crate::walls::PlaneWall;
@@ -178,6 +178,9 @@ pub struct DemWorld<M: ContactModel> {
     /// One past the last moving particle (set with `coef`): the integration loops stop there, as
     /// the particles behind it never move (the spatial sort puts them at the end).
     n_active: usize,
+    /// Evaluate the contact law four contacts at a time where the CPU has the four-lane
+    /// instructions ([`lanes`]); bitwise the same results as one at a time.
+    simd: bool,
 }
 
 impl<M: ContactModel> DemWorld<M> {
@@ -215,7 +218,20 @@ impl<M: ContactModel> DemWorld<M> {
             incoming: Vec::new(),
             coef: Vec::new(),
             n_active: 0,
+            simd: true,
         }
+    }
+
+    /// Whether the pair pass may evaluate four contacts at a time where the CPU has AVX2 (the
+    /// default, `true`); `false` keeps the one-contact law. Results are bitwise the same either
+    /// way (test `four_lane_and_scalar_pair_passes_give_bitwise_the_same_run`).
+    pub fn use_simd(&mut self, on: bool) {
+        self.simd = on;
+    }
+
+    /// Whether the pair pass runs four contacts at a time on this CPU.
+    pub fn simd_active(&self) -> bool {
+        self.simd && lanes::available()
     }
 
     /// Heap bytes of the state plus the world's per-step work arrays.
@@ -798,15 +814,26 @@ impl<M: ContactModel> DemWorld<M> {
         let js: &[u32] = &nl.j;
         let codes: &[u8] = &nl.code;
         let shifts: [V3; 27] = nl.shifts[..27].try_into().expect("27 image shifts");
+        let pin = PairInputs {
+            px,
+            pv,
+            pw,
+            prad,
+            paux,
+            eis,
+            js,
+            codes,
+            shifts: &shifts,
+            dt,
+            update,
+        };
+        let simd = self.simd;
         let block_job = |(b, shear, pf, touch, fo, to, list): Job,
-                         mut incoming: Option<&mut [[f64; 6]]>|
+                         incoming: Option<&mut [[f64; 6]]>|
          -> (u64, f64) {
-            let mut maxov = 0.0f64;
             let e0 = offs[b * BLOCK] as usize;
             let e1 = e0 + shear.len();
             let i0 = b * BLOCK;
-            fo.fill([0.0; 3]);
-            to.fill([0.0; 3]);
             // phase A: distance test of every entry, without data-dependent branches; the
             // touching entries are collected in a compact list. Invariant: an entry that does not
             // touch has zero history and a zero force buffer.
@@ -845,74 +872,19 @@ impl<M: ContactModel> DemWorld<M> {
                 list[nt] = kk as u32;
                 nt += tk as usize;
             }
-            // phase B: the contact law on touching entries only
-            let mut cur = usize::MAX;
-            let mut af = [0.0; 3];
-            let mut at = [0.0; 3];
-            let flush = |cur: usize, af: &[f64; 3], at: &[f64; 3], fo: &mut [V3], to: &mut [V3]| {
-                if cur != usize::MAX {
-                    fo[cur - i0] = *af;
-                    to[cur - i0] = *at;
-                }
+            // phase B: the contact law on touching entries only (see `contact_pass`)
+            let list = &list[..nt];
+            fo.fill([0.0; 3]);
+            to.fill([0.0; 3]);
+            let out = (shear, pf, incoming, (fo, to, i0));
+            let maxov = if simd {
+                lanes::dispatch(
+                    #[inline(always)]
+                    |ln| contact_pass(model, &pin, e0, list, out, ln),
+                )
+            } else {
+                contact_pass(model, &pin, e0, list, out, None)
             };
-            for &kk in &list[..nt] {
-                let kk = kk as usize;
-                let k = kk + e0;
-                let i = eis[k] as usize;
-                let j = js[k] as usize;
-                let s = shifts[codes[k] as usize];
-                let xi = px[i];
-                let xj = px[j];
-                let del = [
-                    xi[0] - (xj[0] - s[0]),
-                    xi[1] - (xj[1] - s[1]),
-                    xi[2] - (xj[2] - s[2]),
-                ];
-                let rsq = del[0] * del[0] + del[1] * del[1] + del[2] * del[2];
-                let ri = prad[i];
-                let rj = prad[j];
-                let radsum = ri + rj;
-                let [meff, inv_2rmin] = paux[k];
-                let vi = pv[i];
-                let vj = pv[j];
-                let kin = Kin {
-                    del,
-                    rsq,
-                    radi: ri,
-                    radj: rj,
-                    vr: [vi[0] - vj[0], vi[1] - vj[1], vi[2] - vj[2]],
-                    wi: pw[i],
-                    wj: pw[j],
-                    meff,
-                };
-                let cf: ContactForce = model.force(&kin, &mut shear[kk], dt, update);
-                pf[kk] = [cf.f[0], cf.f[1], cf.f[2], cf.tor[0], cf.tor[1], cf.tor[2]];
-                if let Some(inc) = incoming.as_deref_mut() {
-                    // the same operations, in the same (list) order, as the gather of pass 2
-                    let e = &mut inc[j];
-                    e[0] -= cf.f[0];
-                    e[1] -= cf.f[1];
-                    e[2] -= cf.f[2];
-                    e[3] += cf.tor[0];
-                    e[4] += cf.tor[1];
-                    e[5] += cf.tor[2];
-                }
-                if i != cur {
-                    flush(cur, &af, &at, fo, to);
-                    cur = i;
-                    af = [0.0; 3];
-                    at = [0.0; 3];
-                }
-                af[0] += cf.f[0];
-                af[1] += cf.f[1];
-                af[2] += cf.f[2];
-                at[0] += cf.tor[0];
-                at[1] += cf.tor[1];
-                at[2] += cf.tor[2];
-                let ov = (radsum - rsq.sqrt()) * inv_2rmin;
-                maxov = maxov.max(ov);
-            }
-            flush(cur, &af, &at, fo, to);
             (nt as u64, maxov)
         };
         let serial = self.pool.is_none();
@@ -1252,6 +1224,238 @@ impl<M: ContactModel> DemWorld<M> {
 const INTEGRATE_CHUNK: usize = 512;
 
 /// Per-particle kick coefficients (see `DemWorld::coef`).
+/// What the pair pass of [`DemWorld::forces`] reads: the particles, the neighbour list and the
+/// per-entry coefficients.
+struct PairInputs<'a> {
+    px: &'a [V3],
+    pv: &'a [V3],
+    pw: &'a [V3],
+    prad: &'a [f64],
+    paux: &'a [[f64; 2]],
+    eis: &'a [u32],
+    js: &'a [u32],
+    codes: &'a [u8],
+    shifts: &'a [V3; 27],
+    dt: f64,
+    update: bool,
+}
+
+impl PairInputs<'_> {
+    /// Kinematics of list entry `k`, with R_i + R_j and 1/(2 min R).
+    #[inline(always)]
+    fn kin(&self, k: usize) -> (Kin, f64, f64) {
+        let i = self.eis[k] as usize;
+        let j = self.js[k] as usize;
+        let s = self.shifts[self.codes[k] as usize];
+        let xi = self.px[i];
+        let xj = self.px[j];
+        let del = [
+            xi[0] - (xj[0] - s[0]),
+            xi[1] - (xj[1] - s[1]),
+            xi[2] - (xj[2] - s[2]),
+        ];
+        let rsq = del[0] * del[0] + del[1] * del[1] + del[2] * del[2];
+        let ri = self.prad[i];
+        let rj = self.prad[j];
+        let [meff, inv_2rmin] = self.paux[k];
+        let vi = self.pv[i];
+        let vj = self.pv[j];
+        let kin = Kin {
+            del,
+            rsq,
+            radi: ri,
+            radj: rj,
+            vr: [vi[0] - vj[0], vi[1] - vj[1], vi[2] - vj[2]],
+            wi: self.pw[i],
+            wj: self.pw[j],
+            meff,
+        };
+        (kin, ri + rj, inv_2rmin)
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+impl PairInputs<'_> {
+    /// [`Self::kin`] of four list entries in four lanes: the same operations per lane. (No
+    /// closures here: a closure is compiled outside the caller's AVX2 context, and the lane
+    /// operations inside it then become calls.)
+    #[inline(always)]
+    fn kin4(&self, ln: Lanes, k: [usize; 4]) -> (Kin4, [f64; 4], [f64; 4]) {
+        let [k0, k1, k2, k3] = k;
+        let i = [
+            self.eis[k0] as usize,
+            self.eis[k1] as usize,
+            self.eis[k2] as usize,
+            self.eis[k3] as usize,
+        ];
+        let j = [
+            self.js[k0] as usize,
+            self.js[k1] as usize,
+            self.js[k2] as usize,
+            self.js[k3] as usize,
+        ];
+        let s = [
+            &self.shifts[self.codes[k0] as usize],
+            &self.shifts[self.codes[k1] as usize],
+            &self.shifts[self.codes[k2] as usize],
+            &self.shifts[self.codes[k3] as usize],
+        ];
+        macro_rules! gather {
+            ($a:expr, $n:expr, $c:expr) => {
+                ln.load([$a[$n[0]][$c], $a[$n[1]][$c], $a[$n[2]][$c], $a[$n[3]][$c]])
+            };
+        }
+        macro_rules! del {
+            ($c:expr) => {
+                gather!(self.px, i, $c) - (gather!(self.px, j, $c) - gather!(s, [0, 1, 2, 3], $c))
+            };
+        }
+        let (d0, d1, d2) = (del!(0), del!(1), del!(2));
+        let rsq = d0 * d0 + d1 * d1 + d2 * d2;
+        let vr = [
+            (gather!(self.pv, i, 0) - gather!(self.pv, j, 0)).get(),
+            (gather!(self.pv, i, 1) - gather!(self.pv, j, 1)).get(),
+            (gather!(self.pv, i, 2) - gather!(self.pv, j, 2)).get(),
+        ];
+        let ri = ln.load([
+            self.prad[i[0]],
+            self.prad[i[1]],
+            self.prad[i[2]],
+            self.prad[i[3]],
+        ]);
+        let rj = ln.load([
+            self.prad[j[0]],
+            self.prad[j[1]],
+            self.prad[j[2]],
+            self.prad[j[3]],
+        ]);
+        let aux = [self.paux[k0], self.paux[k1], self.paux[k2], self.paux[k3]];
+        let w = |n: &[usize; 4], c: usize| {
+            [
+                self.pw[n[0]][c],
+                self.pw[n[1]][c],
+                self.pw[n[2]][c],
+                self.pw[n[3]][c],
+            ]
+        };
+        let k4 = Kin4 {
+            del: [d0.get(), d1.get(), d2.get()],
+            rsq: rsq.get(),
+            radi: ri.get(),
+            radj: rj.get(),
+            vr,
+            wi: [w(&i, 0), w(&i, 1), w(&i, 2)],
+            wj: [w(&j, 0), w(&j, 1), w(&j, 2)],
+            meff: [aux[0][0], aux[1][0], aux[2][0], aux[3][0]],
+        };
+        (
+            k4,
+            (ri + rj).get(),
+            [aux[0][1], aux[1][1], aux[2][1], aux[3][1]],
+        )
+    }
+}
+
+/// A block's histories and force buffers (one per list entry), on one thread the j-side sums of
+/// every particle, and the i-side sums of the block's rows (forces, `tor`, first row).
+type PairOut<'a> = (
+    &'a mut [V3],
+    &'a mut [[f64; 6]],
+    Option<&'a mut [[f64; 6]]>,
+    (&'a mut [V3], &'a mut [V3], usize),
+);
+
+/// The contact law on the touching entries `list` (offsets from the block's first entry `e0`)
+/// of one block: each entry's force buffer and history, the i-side sums of the rows (which the
+/// caller has zeroed) and, on one thread, the j-side sums, all in list order. With `lanes`, four entries at a time through [`ContactModel::force4`] and the
+/// rest one by one; every lane is bitwise the one-contact law, so neither the grouping nor the
+/// CPU changes a result. Returns the largest overlap / (2 min R).
+#[inline(always)]
+fn contact_pass<M: ContactModel>(
+    model: &M,
+    inp: &PairInputs,
+    e0: usize,
+    list: &[u32],
+    (shear, pf, mut incoming, (fo, to, i0)): PairOut,
+    lanes: Option<Lanes>,
+) -> f64 {
+    let mut maxov = 0.0f64;
+    // running i-side sums of row `cur`
+    let mut cur = usize::MAX;
+    let mut af = [0.0; 3];
+    let mut at = [0.0; 3];
+    // the stores of one evaluated entry; `r` = √rsq, from the law where it has it (a macro, not
+    // a closure: a closure is compiled outside the AVX2 context and was not inlined)
+    macro_rules! finish {
+        ($kk:expr, $f:expr, $t:expr, $r:expr, $radsum:expr, $inv_2rmin:expr) => {{
+            let (kk, f, t): (usize, V3, V3) = ($kk, $f, $t);
+            pf[kk] = [f[0], f[1], f[2], t[0], t[1], t[2]];
+            // without a branch at row ends (it mispredicts in a dense bed, one to three
+            // contacts per row): the running sum restarts from 0 at a new row and is stored
+            // after every contact, so the row's last store holds its sum, added in list order
+            let i = inp.eis[kk + e0] as usize;
+            let same = i == cur;
+            cur = i;
+            for c in 0..3 {
+                af[c] = if same { af[c] } else { 0.0 } + f[c];
+                at[c] = if same { at[c] } else { 0.0 } + t[c];
+            }
+            fo[i - i0] = af;
+            to[i - i0] = at;
+            if let Some(inc) = incoming.as_deref_mut() {
+                // the same operations, in the same (list) order, as the gather of pass 2
+                let e = &mut inc[inp.js[kk + e0] as usize];
+                e[0] -= f[0];
+                e[1] -= f[1];
+                e[2] -= f[2];
+                e[3] += t[0];
+                e[4] += t[1];
+                e[5] += t[2];
+            }
+            let ov = ($radsum - $r) * $inv_2rmin;
+            maxov = maxov.max(ov);
+        }};
+    }
+    let rest = match lanes {
+        None => list,
+        #[cfg(not(target_arch = "x86_64"))]
+        Some(ln) => ln.unreachable(),
+        #[cfg(target_arch = "x86_64")]
+        Some(ln) => {
+            let quads = list.chunks_exact(4);
+            let rest = quads.remainder();
+            for q in quads {
+                let q = [q[0] as usize, q[1] as usize, q[2] as usize, q[3] as usize];
+                let (k4, radsum, inv_2rmin) =
+                    inp.kin4(ln, [q[0] + e0, q[1] + e0, q[2] + e0, q[3] + e0]);
+                let t3 = |a: V3, b: V3, c: V3, d: V3| -> [[f64; 4]; 3] {
+                    [
+                        [a[0], b[0], c[0], d[0]],
+                        [a[1], b[1], c[1], d[1]],
+                        [a[2], b[2], c[2], d[2]],
+                    ]
+                };
+                let mut sh = t3(shear[q[0]], shear[q[1]], shear[q[2]], shear[q[3]]);
+                let out = model.force4(ln, &k4, &mut sh, inp.dt, inp.update);
+                for (l, &kk) in q.iter().enumerate() {
+                    shear[kk] = [sh[0][l], sh[1][l], sh[2][l]];
+                    let f = [out.f[0][l], out.f[1][l], out.f[2][l]];
+                    let t = [out.tor[0][l], out.tor[1][l], out.tor[2][l]];
+                    finish!(kk, f, t, out.r[l], radsum[l], inv_2rmin[l]);
+                }
+            }
+            rest
+        }
+    };
+    for &kk in rest {
+        let kk = kk as usize;
+        let (kin, radsum, inv_2rmin) = inp.kin(kk + e0);
+        let cf: ContactForce = model.force(&kin, &mut shear[kk], inp.dt, inp.update);
+        finish!(kk, cf.f, cf.tor, kin.rsq.sqrt(), radsum, inv_2rmin);
+    }
+    maxov
+}
+
 fn kick_coefficients(p: &Particles, dt: f64) -> Vec<[f64; 2]> {
     let dtf = 0.5 * dt;
     let dtfrotate = dtf / 0.4;

@@ -161,3 +161,53 @@ fn reflect_lo_turns_back_particles_leaving_through_the_lower_face() {
     assert_eq!(forward.state.p.image[0][0], 1, "the upper face still wraps");
     assert_eq!(forward.state.reflections, 0);
 }
+
+/// The pair pass that evaluates four contacts at a time (AVX2 lanes, where the CPU has them)
+/// gives bitwise the run of the one-contact law, for the Hooke law in both damping modes (its
+/// own four-lane code) and for Hertz–Mindlin (four scalar calls), on one and two threads.
+#[test]
+fn four_lane_and_scalar_pair_passes_give_bitwise_the_same_run() {
+    use jamflow_dem::{checkpoint, ContactModel, Damping, DemWorld, HertzMindlin, HookeHistory};
+    let (mut params, p) = validate::test_system(1200, 7);
+    params.gravity = [0.0, -9.81, -9.81];
+    fn digest<M: ContactModel>(
+        params: &jamflow_dem::DemParams,
+        model: M,
+        p: &jamflow_dem::Particles,
+        threads: usize,
+        simd: bool,
+    ) -> (u64, u64) {
+        let mut w = DemWorld::new(params.clone(), model, p.clone(), threads);
+        w.use_simd(simd);
+        let mut contacts = 0;
+        for _ in 0..30 {
+            w.run(100).unwrap();
+            contacts += w.state.last.pair_contacts;
+        }
+        (checkpoint::state_digest(&w.state), contacts)
+    }
+    let restitution = HookeHistory::new(
+        5000.0,
+        1428.0,
+        99200.0,
+        49600.0,
+        0.4,
+        Damping::Restitution { e: 0.3 },
+    );
+    for threads in [1, 2] {
+        let (a, contacts) = digest(&params, HookeHistory::paper_table1(), &p, threads, true);
+        let (b, _) = digest(&params, HookeHistory::paper_table1(), &p, threads, false);
+        assert_eq!(a, b, "Hooke gamma, {threads} thread(s)");
+        // enough touching pairs per step that most are evaluated in groups of four
+        assert!(contacts > 30 * 40, "only {contacts} contacts sampled");
+        let (a, _) = digest(&params, restitution, &p, threads, true);
+        let (b, _) = digest(&params, restitution, &p, threads, false);
+        assert_eq!(a, b, "Hooke restitution, {threads} thread(s)");
+        let hertz = HertzMindlin::new(5e6, 0.3, 0.5, 0.4);
+        let (a, _) = digest(&params, hertz, &p, threads, true);
+        let (b, _) = digest(&params, hertz, &p, threads, false);
+        assert_eq!(a, b, "Hertz, {threads} thread(s)");
+    }
+    let w = DemWorld::new(params, HookeHistory::paper_table1(), p, 1);
+    eprintln!("four lanes on this CPU: {}", w.simd_active());
+}

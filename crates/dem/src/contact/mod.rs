@@ -10,9 +10,11 @@
 
 pub mod hertz;
 pub mod hooke;
+pub mod lanes;
 
 pub use hertz::HertzMindlin;
 pub use hooke::HookeHistory;
+pub use lanes::Lanes;
 
 use jamflow_core::vec3::V3;
 
@@ -44,11 +46,81 @@ pub struct ContactForce {
     pub fn_mag: f64,
 }
 
+/// Kinematics of four contacts, one per lane (structure of arrays): lane `l` of every field is
+/// the [`Kin`] of contact `l`.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Kin4 {
+    pub del: [[f64; 4]; 3],
+    pub rsq: [f64; 4],
+    pub radi: [f64; 4],
+    pub radj: [f64; 4],
+    pub vr: [[f64; 4]; 3],
+    pub wi: [[f64; 4]; 3],
+    pub wj: [[f64; 4]; 3],
+    pub meff: [f64; 4],
+}
+
+impl Kin4 {
+    /// The [`Kin`] of lane `l`.
+    #[inline(always)]
+    pub fn lane(&self, l: usize) -> Kin {
+        let v = |a: &[[f64; 4]; 3]| [a[0][l], a[1][l], a[2][l]];
+        Kin {
+            del: v(&self.del),
+            rsq: self.rsq[l],
+            radi: self.radi[l],
+            radj: self.radj[l],
+            vr: v(&self.vr),
+            wi: v(&self.wi),
+            wj: v(&self.wj),
+            meff: self.meff[l],
+        }
+    }
+}
+
+/// Forces and `tor` vectors of four contacts, one per lane (see [`ContactForce`]).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Force4 {
+    pub f: [[f64; 4]; 3],
+    pub tor: [[f64; 4]; 3],
+    /// The centre distances √rsq.
+    pub r: [f64; 4],
+}
+
 /// A contact force model with a 3-component tangential history (shear displacement).
 pub trait ContactModel: Sync + Send {
     /// Evaluate the contact. `shear` is the pair's tangential history; it is advanced by `dt`
     /// when `update` is true (LAMMPS `shearupdate`: false during the setup force computation).
     fn force(&self, k: &Kin, shear: &mut V3, dt: f64, update: bool) -> ContactForce;
+
+    /// Four independent contacts at once (`shear[a][l]`: component `a` of lane `l`'s history),
+    /// with the four-lane instructions of `lanes`. Every lane must be bitwise the result of
+    /// [`Self::force`] on that lane, so that a run does not depend on how its contacts are
+    /// grouped or on the CPU. The default makes four `force` calls; a model overrides it with
+    /// lane arithmetic ([`lanes`]).
+    #[inline(always)]
+    fn force4(
+        &self,
+        lanes: Lanes,
+        k: &Kin4,
+        shear: &mut [[f64; 4]; 3],
+        dt: f64,
+        update: bool,
+    ) -> Force4 {
+        let _ = lanes;
+        let mut out = Force4::default();
+        for l in 0..4 {
+            let mut s = [shear[0][l], shear[1][l], shear[2][l]];
+            let cf = self.force(&k.lane(l), &mut s, dt, update);
+            for a in 0..3 {
+                shear[a][l] = s[a];
+                out.f[a][l] = cf.f[a];
+                out.tor[a][l] = cf.tor[a];
+            }
+            out.r[l] = k.rsq[l].sqrt();
+        }
+        out
+    }
 
     /// Largest normal damping rate γ_n (1/s) this model can produce for contacts with effective mass
     /// ≥ `meff_min`, for the γ_n Δt ≤ 0.5 stability rule. 0 for models without such a rate.
