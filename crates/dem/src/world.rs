@@ -989,55 +989,30 @@ impl<M: ContactModel> DemWorld<M> {
                 tj[1] += at[1];
                 tj[2] += at[2];
             }
-            let mut wc = 0u64;
-            let mut wov = 0.0f64;
             let (w0, w1) = if nw > 0 {
                 (wall_offs[b] as usize, wall_offs[b + 1] as usize)
             } else {
                 (0, 0)
             };
-            for &(ii, w) in &wall_pairs[w0..w1] {
-                let i = ii as usize;
-                let li = i - i0;
-                let wall = &walls[w as usize];
-                let r = radius[i];
-                let dist = wall.distance(x[i]);
-                let sh = &mut ws[li * nw + w as usize];
-                if dist * dist > r * r {
-                    *sh = [0.0; 3];
-                    continue;
-                }
-                let del = [
-                    dist * wall.normal[0],
-                    dist * wall.normal[1],
-                    dist * wall.normal[2],
-                ];
-                let kin = Kin {
-                    del,
-                    rsq: del[0] * del[0] + del[1] * del[1] + del[2] * del[2],
-                    radi: r,
-                    radj: 0.0,
-                    vr: [
-                        vb[li][0] - wall.velocity[0],
-                        vb[li][1] - wall.velocity[1],
-                        vb[li][2] - wall.velocity[2],
-                    ],
-                    wi: wb[li],
-                    wj: [0.0; 3],
-                    meff: mass[i],
-                };
-                let cf = model.force(&kin, sh, dt, update);
-                let fi = &mut f[li];
-                fi[0] += cf.f[0];
-                fi[1] += cf.f[1];
-                fi[2] += cf.f[2];
-                let ti = &mut t[li];
-                ti[0] += cf.tor[0];
-                ti[1] += cf.tor[1];
-                ti[2] += cf.tor[2];
-                wc += 1;
-                wov = wov.max((r - dist) / (2.0 * r));
-            }
+            let win = WallInputs {
+                walls,
+                pairs: &wall_pairs[w0..w1],
+                radius,
+                x,
+                mass,
+                i0,
+                nw,
+                dt,
+                update,
+            };
+            let (wc, wov) = if simd {
+                lanes::dispatch(
+                    #[inline(always)]
+                    |ln| wall_pass(model, &win, (ws, vb, wb, f, t), ln),
+                )
+            } else {
+                wall_pass(model, &win, (ws, vb, wb, f, t), None)
+            };
             for (li, (fi, ti)) in f.iter_mut().zip(t.iter_mut()).enumerate() {
                 let i = i0 + li;
                 let r = radius[i];
@@ -1354,6 +1329,132 @@ impl PairInputs<'_> {
             [aux[0][1], aux[1][1], aux[2][1], aux[3][1]],
         )
     }
+}
+
+/// What the wall contacts of one block read (see [`wall_pass`]).
+struct WallInputs<'a> {
+    walls: &'a [PlaneWall],
+    /// The block's (particle, wall) candidate pairs, by particle.
+    pairs: &'a [(u32, u8)],
+    radius: &'a [f64],
+    x: &'a [V3],
+    mass: &'a [f64],
+    /// The block's first particle.
+    i0: usize,
+    nw: usize,
+    dt: f64,
+    update: bool,
+}
+
+/// The flat-wall contacts of one block: each touching pair's force and `tor` added to the
+/// particle's sums (`f`, `t`, indexed from the block's first particle), in pair order, the
+/// history of a pair that does not touch reset. With `lanes`, the touching pairs are evaluated
+/// four at a time (bitwise the one-contact law, as in [`contact_pass`]). Returns the number of
+/// wall contacts and the largest overlap / (2R).
+#[inline(always)]
+fn wall_pass<M: ContactModel>(
+    model: &M,
+    inp: &WallInputs,
+    (ws, vb, wb, f, t): (&mut [V3], &mut [V3], &mut [V3], &mut [V3], &mut [V3]),
+    lanes: Option<Lanes>,
+) -> (u64, f64) {
+    let mut wc = 0u64;
+    let mut wov = 0.0f64;
+    // touching pairs waiting for a group of four: (block row, history slot, kinematics)
+    let mut pending: [(usize, usize, Kin); 4] = [(0, 0, Kin::default()); 4];
+    let mut np = 0usize;
+    macro_rules! add {
+        ($li:expr, $fc:expr, $tc:expr) => {{
+            let (li, fc, tc): (usize, V3, V3) = ($li, $fc, $tc);
+            let fi = &mut f[li];
+            fi[0] += fc[0];
+            fi[1] += fc[1];
+            fi[2] += fc[2];
+            let ti = &mut t[li];
+            ti[0] += tc[0];
+            ti[1] += tc[1];
+            ti[2] += tc[2];
+        }};
+    }
+    for &(ii, w) in inp.pairs {
+        let i = ii as usize;
+        let li = i - inp.i0;
+        let wall = &inp.walls[w as usize];
+        let r = inp.radius[i];
+        let dist = wall.distance(inp.x[i]);
+        let slot = li * inp.nw + w as usize;
+        if dist * dist > r * r {
+            ws[slot] = [0.0; 3];
+            continue;
+        }
+        let del = [
+            dist * wall.normal[0],
+            dist * wall.normal[1],
+            dist * wall.normal[2],
+        ];
+        let kin = Kin {
+            del,
+            rsq: del[0] * del[0] + del[1] * del[1] + del[2] * del[2],
+            radi: r,
+            radj: 0.0,
+            vr: [
+                vb[li][0] - wall.velocity[0],
+                vb[li][1] - wall.velocity[1],
+                vb[li][2] - wall.velocity[2],
+            ],
+            wi: wb[li],
+            wj: [0.0; 3],
+            meff: inp.mass[i],
+        };
+        wc += 1;
+        wov = wov.max((r - dist) / (2.0 * r));
+        match lanes {
+            None => {
+                let cf = model.force(&kin, &mut ws[slot], inp.dt, inp.update);
+                add!(li, cf.f, cf.tor);
+            }
+            Some(ln) => {
+                pending[np] = (li, slot, kin);
+                np += 1;
+                if np == 4 {
+                    np = 0;
+                    let k = [&pending[0].2, &pending[1].2, &pending[2].2, &pending[3].2];
+                    let t3 = |g: [V3; 4]| -> [[f64; 4]; 3] {
+                        [
+                            [g[0][0], g[1][0], g[2][0], g[3][0]],
+                            [g[0][1], g[1][1], g[2][1], g[3][1]],
+                            [g[0][2], g[1][2], g[2][2], g[3][2]],
+                        ]
+                    };
+                    let k4 = Kin4 {
+                        del: t3([k[0].del, k[1].del, k[2].del, k[3].del]),
+                        rsq: [k[0].rsq, k[1].rsq, k[2].rsq, k[3].rsq],
+                        radi: [k[0].radi, k[1].radi, k[2].radi, k[3].radi],
+                        radj: [0.0; 4],
+                        vr: t3([k[0].vr, k[1].vr, k[2].vr, k[3].vr]),
+                        wi: t3([k[0].wi, k[1].wi, k[2].wi, k[3].wi]),
+                        wj: [[0.0; 4]; 3],
+                        meff: [k[0].meff, k[1].meff, k[2].meff, k[3].meff],
+                    };
+                    let s = [pending[0].1, pending[1].1, pending[2].1, pending[3].1];
+                    let mut sh = t3([ws[s[0]], ws[s[1]], ws[s[2]], ws[s[3]]]);
+                    let out = model.force4(ln, &k4, &mut sh, inp.dt, inp.update);
+                    for l in 0..4 {
+                        ws[s[l]] = [sh[0][l], sh[1][l], sh[2][l]];
+                        let fc = [out.f[0][l], out.f[1][l], out.f[2][l]];
+                        let tc = [out.tor[0][l], out.tor[1][l], out.tor[2][l]];
+                        add!(pending[l].0, fc, tc);
+                    }
+                }
+            }
+        }
+    }
+    // the last pairs (fewer than four) one by one, in order
+    for (li, slot, kin) in &pending[..np] {
+        let cf = model.force(kin, &mut ws[*slot], inp.dt, inp.update);
+        add!(*li, cf.f, cf.tor);
+    }
+    (wc, wov)
 }
 
 /// A block's histories and force buffers (one per list entry), on one thread the j-side sums of

@@ -19,7 +19,7 @@ pub use lanes::Lanes;
 use jamflow_core::vec3::V3;
 
 /// Kinematics of one contact candidate (`rsq < (R_i + R_j)²` has already been checked).
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, Default)]
 pub struct Kin {
     /// x_i − x_j (minimum image), or (x_i − wall point) along the wall normal for walls.
     pub del: V3,
