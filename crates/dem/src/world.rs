@@ -1346,6 +1346,16 @@ struct WallInputs<'a> {
     update: bool,
 }
 
+/// A block's wall histories (per particle and wall), velocities, spins, and force and `tor`
+/// sums (per particle).
+type WallOut<'a> = (
+    &'a mut [V3],
+    &'a mut [V3],
+    &'a mut [V3],
+    &'a mut [V3],
+    &'a mut [V3],
+);
+
 /// The flat-wall contacts of one block: each touching pair's force and `tor` added to the
 /// particle's sums (`f`, `t`, indexed from the block's first particle), in pair order, the
 /// history of a pair that does not touch reset. With `lanes`, the touching pairs are evaluated
@@ -1355,7 +1365,7 @@ struct WallInputs<'a> {
 fn wall_pass<M: ContactModel>(
     model: &M,
     inp: &WallInputs,
-    (ws, vb, wb, f, t): (&mut [V3], &mut [V3], &mut [V3], &mut [V3], &mut [V3]),
+    (ws, vb, wb, f, t): WallOut,
     lanes: Option<Lanes>,
 ) -> (u64, f64) {
     let mut wc = 0u64;
