@@ -3,6 +3,7 @@
 //! its radius; the contact uses the same law as particle pairs with R_j = 0, ω_j = 0 and
 //! m_eff = m_i. Each wall keeps a tangential history per particle.
 
+use crate::contact::Kin;
 use jamflow_core::vec3::{dot, V3};
 use serde::{Deserialize, Serialize};
 
@@ -44,5 +45,30 @@ impl PlaneWall {
     #[inline(always)]
     pub fn distance(&self, x: V3) -> f64 {
         dot(self.normal, x) - self.offset
+    }
+
+    /// Contact kinematics of a sphere (radius `r`, velocity `v`, spin `w`, mass `m`) whose centre
+    /// lies at `dist` from the wall: `del` along the normal, R_j = 0, ω_j = 0, m_eff = m.
+    #[inline(always)]
+    pub fn kin(&self, dist: f64, r: f64, v: V3, w: V3, m: f64) -> Kin {
+        let del = [
+            dist * self.normal[0],
+            dist * self.normal[1],
+            dist * self.normal[2],
+        ];
+        Kin {
+            del,
+            rsq: del[0] * del[0] + del[1] * del[1] + del[2] * del[2],
+            radi: r,
+            radj: 0.0,
+            vr: [
+                v[0] - self.velocity[0],
+                v[1] - self.velocity[1],
+                v[2] - self.velocity[2],
+            ],
+            wi: w,
+            wj: [0.0; 3],
+            meff: m,
+        }
     }
 }

@@ -1146,25 +1146,7 @@ impl<M: ContactModel> DemWorld<M> {
             if dist * dist > r * r || !p.state[i].is_moving() {
                 continue;
             }
-            let del = [
-                dist * wall.normal[0],
-                dist * wall.normal[1],
-                dist * wall.normal[2],
-            ];
-            let kin = Kin {
-                del,
-                rsq: del[0] * del[0] + del[1] * del[1] + del[2] * del[2],
-                radi: r,
-                radj: 0.0,
-                vr: [
-                    p.v[i][0] - wall.velocity[0],
-                    p.v[i][1] - wall.velocity[1],
-                    p.v[i][2] - wall.velocity[2],
-                ],
-                wi: p.omega[i],
-                wj: [0.0; 3],
-                meff: p.mass[i],
-            };
+            let kin = wall.kin(dist, r, p.v[i], p.omega[i], p.mass[i]);
             let mut sh = self.state.wall_shear[i * nw + w as usize];
             let cf = self.model.force(&kin, &mut sh, self.params.dt, false);
             f(i, None, cf.f, wall.normal);
@@ -1397,25 +1379,7 @@ fn wall_pass<M: ContactModel>(
             ws[slot] = [0.0; 3];
             continue;
         }
-        let del = [
-            dist * wall.normal[0],
-            dist * wall.normal[1],
-            dist * wall.normal[2],
-        ];
-        let kin = Kin {
-            del,
-            rsq: del[0] * del[0] + del[1] * del[1] + del[2] * del[2],
-            radi: r,
-            radj: 0.0,
-            vr: [
-                vb[li][0] - wall.velocity[0],
-                vb[li][1] - wall.velocity[1],
-                vb[li][2] - wall.velocity[2],
-            ],
-            wi: wb[li],
-            wj: [0.0; 3],
-            meff: inp.mass[i],
-        };
+        let kin = wall.kin(dist, r, vb[li], wb[li], inp.mass[i]);
         wc += 1;
         wov = wov.max((r - dist) / (2.0 * r));
         match lanes {
