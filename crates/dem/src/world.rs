@@ -15,7 +15,7 @@ use jamflow_core::vec3::V3;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use crate::contact::{lanes, ContactForce, ContactModel, Kin, Kin4, Lanes};
+use crate::contact::{lane_of, lanes, lanes3, ContactForce, ContactModel, Kin, Kin4, Lanes};
 use crate::neighbor::{self, BoxDims, BuildInput, NeighborList};
 use crate::particles::{Particles, State};
 use crate::walls::PlaneWall;
@@ -222,14 +222,14 @@ impl<M: ContactModel> DemWorld<M> {
         }
     }
 
-    /// Whether the pair pass may evaluate four contacts at a time where the CPU has AVX2 (the
-    /// default, `true`); `false` keeps the one-contact law. Results are bitwise the same either
+    /// Whether the pair and wall contacts may be evaluated four at a time where the CPU has AVX2
+    /// (the default, `true`); `false` keeps the one-contact law. Results are bitwise the same either
     /// way (test `four_lane_and_scalar_pair_passes_give_bitwise_the_same_run`).
     pub fn use_simd(&mut self, on: bool) {
         self.simd = on;
     }
 
-    /// Whether the pair pass runs four contacts at a time on this CPU.
+    /// Whether contacts are evaluated four at a time on this CPU.
     pub fn simd_active(&self) -> bool {
         self.simd && lanes::available()
     }
@@ -1180,7 +1180,6 @@ impl<M: ContactModel> DemWorld<M> {
 /// Particles per parallel chunk of the integration loops.
 const INTEGRATE_CHUNK: usize = 512;
 
-/// Per-particle kick coefficients (see `DemWorld::coef`).
 /// What the pair pass of [`DemWorld::forces`] reads: the particles, the neighbour list and the
 /// per-entry coefficients.
 struct PairInputs<'a> {
@@ -1392,32 +1391,15 @@ fn wall_pass<M: ContactModel>(
                 np += 1;
                 if np == 4 {
                     np = 0;
-                    let k = [&pending[0].2, &pending[1].2, &pending[2].2, &pending[3].2];
-                    let t3 = |g: [V3; 4]| -> [[f64; 4]; 3] {
-                        [
-                            [g[0][0], g[1][0], g[2][0], g[3][0]],
-                            [g[0][1], g[1][1], g[2][1], g[3][1]],
-                            [g[0][2], g[1][2], g[2][2], g[3][2]],
-                        ]
-                    };
-                    let k4 = Kin4 {
-                        del: t3([k[0].del, k[1].del, k[2].del, k[3].del]),
-                        rsq: [k[0].rsq, k[1].rsq, k[2].rsq, k[3].rsq],
-                        radi: [k[0].radi, k[1].radi, k[2].radi, k[3].radi],
-                        radj: [0.0; 4],
-                        vr: t3([k[0].vr, k[1].vr, k[2].vr, k[3].vr]),
-                        wi: t3([k[0].wi, k[1].wi, k[2].wi, k[3].wi]),
-                        wj: [[0.0; 4]; 3],
-                        meff: [k[0].meff, k[1].meff, k[2].meff, k[3].meff],
-                    };
-                    let s = [pending[0].1, pending[1].1, pending[2].1, pending[3].1];
-                    let mut sh = t3([ws[s[0]], ws[s[1]], ws[s[2]], ws[s[3]]]);
+                    let [p0, p1, p2, p3] = &pending;
+                    let k4 = Kin4::from_kins([&p0.2, &p1.2, &p2.2, &p3.2]);
+                    let s = [p0.1, p1.1, p2.1, p3.1];
+                    let mut sh = lanes3([ws[s[0]], ws[s[1]], ws[s[2]], ws[s[3]]]);
                     let out = model.force4(ln, &k4, &mut sh, inp.dt, inp.update);
-                    for l in 0..4 {
-                        ws[s[l]] = [sh[0][l], sh[1][l], sh[2][l]];
-                        let fc = [out.f[0][l], out.f[1][l], out.f[2][l]];
-                        let tc = [out.tor[0][l], out.tor[1][l], out.tor[2][l]];
-                        add!(pending[l].0, fc, tc);
+                    for (l, p) in pending.iter().enumerate() {
+                        ws[p.1] = lane_of(&sh, l);
+                        let (fc, tc) = out.lane(l);
+                        add!(p.0, fc, tc);
                     }
                 }
             }
@@ -1442,8 +1424,8 @@ type PairOut<'a> = (
 
 /// The contact law on the touching entries `list` (offsets from the block's first entry `e0`)
 /// of one block: each entry's force buffer and history, the i-side sums of the rows (which the
-/// caller has zeroed) and, on one thread, the j-side sums, all in list order. With `lanes`, four entries at a time through [`ContactModel::force4`] and the
-/// rest one by one; every lane is bitwise the one-contact law, so neither the grouping nor the
+/// caller has zeroed) and, on one thread, the j-side sums, all in list order. With `lanes`,
+/// four entries at a time through [`ContactModel::force4`] and the rest one by one; every lane is bitwise the one-contact law, so neither the grouping nor the
 /// CPU changes a result. Returns the largest overlap / (2 min R).
 #[inline(always)]
 fn contact_pass<M: ContactModel>(
@@ -1503,19 +1485,11 @@ fn contact_pass<M: ContactModel>(
                 let q = [q[0] as usize, q[1] as usize, q[2] as usize, q[3] as usize];
                 let (k4, radsum, inv_2rmin) =
                     inp.kin4(ln, [q[0] + e0, q[1] + e0, q[2] + e0, q[3] + e0]);
-                let t3 = |a: V3, b: V3, c: V3, d: V3| -> [[f64; 4]; 3] {
-                    [
-                        [a[0], b[0], c[0], d[0]],
-                        [a[1], b[1], c[1], d[1]],
-                        [a[2], b[2], c[2], d[2]],
-                    ]
-                };
-                let mut sh = t3(shear[q[0]], shear[q[1]], shear[q[2]], shear[q[3]]);
+                let mut sh = lanes3([shear[q[0]], shear[q[1]], shear[q[2]], shear[q[3]]]);
                 let out = model.force4(ln, &k4, &mut sh, inp.dt, inp.update);
                 for (l, &kk) in q.iter().enumerate() {
-                    shear[kk] = [sh[0][l], sh[1][l], sh[2][l]];
-                    let f = [out.f[0][l], out.f[1][l], out.f[2][l]];
-                    let t = [out.tor[0][l], out.tor[1][l], out.tor[2][l]];
+                    shear[kk] = lane_of(&sh, l);
+                    let (f, t) = out.lane(l);
                     finish!(kk, f, t, out.r[l], radsum[l], inv_2rmin[l]);
                 }
             }
@@ -1531,6 +1505,7 @@ fn contact_pass<M: ContactModel>(
     maxov
 }
 
+/// Per-particle kick coefficients (see `DemWorld::coef`).
 fn kick_coefficients(p: &Particles, dt: f64) -> Vec<[f64; 2]> {
     let dtf = 0.5 * dt;
     let dtfrotate = dtf / 0.4;

@@ -282,7 +282,7 @@ impl ContactModel for HookeHistory {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::contact::lanes;
+    use crate::contact::{lanes, lanes3};
     use rand::{Rng, SeedableRng};
     use rand_chacha::ChaCha8Rng;
 
@@ -346,21 +346,8 @@ mod tests {
                         let kind = rng.gen_range(0..3);
                         contact(&mut rng, kind)
                     });
-                    let mut k4 = Kin4::default();
-                    let mut sh4 = [[0.0; 4]; 3];
-                    for (l, (k, s)) in c.iter().enumerate() {
-                        for a in 0..3 {
-                            k4.del[a][l] = k.del[a];
-                            k4.vr[a][l] = k.vr[a];
-                            k4.wi[a][l] = k.wi[a];
-                            k4.wj[a][l] = k.wj[a];
-                            sh4[a][l] = s[a];
-                        }
-                        k4.rsq[l] = k.rsq;
-                        k4.radi[l] = k.radi;
-                        k4.radj[l] = k.radj;
-                        k4.meff[l] = k.meff;
-                    }
+                    let k4 = Kin4::from_kins([&c[0].0, &c[1].0, &c[2].0, &c[3].0]);
+                    let mut sh4 = lanes3([c[0].1, c[1].1, c[2].1, c[3].1]);
                     let dt = 1.85e-6;
                     let out = lanes::dispatch(|ln| {
                         m.force4(ln.expect("AVX2 detected above"), &k4, &mut sh4, dt, update)

@@ -2,8 +2,8 @@
 //!
 //! The scalar Hooke law is bound by the latency of its dependency chain (square root, division,
 //! then ≈ 100 dependent operations): the out-of-order window holds little more than one contact,
-//! so consecutive contacts hardly overlap (≈ 35 ns per contact). Four contacts in the four lanes
-//! of one AVX2 register run the same chain once for all four. The lanes are pulp's safe
+//! so consecutive contacts hardly overlap (34–47 ns per contact, docs/performance.md). Four
+//! contacts in the four lanes of one AVX2 register run the same chain once for all four. The lanes are pulp's safe
 //! wrappers over AVX2 (`pulp::x86::V3`, detected at run time; no `unsafe` here); every lane
 //! performs exactly the IEEE operations of the scalar law in the same order (no fused
 //! multiply–add, no reassociation), so results are bitwise those of the scalar law.

@@ -60,19 +60,49 @@ pub struct Kin4 {
     pub meff: [f64; 4],
 }
 
+/// Four vectors as three lanes of four: `out[a][l] = v[l][a]` (component-major).
+#[inline(always)]
+pub fn lanes3(v: [V3; 4]) -> [[f64; 4]; 3] {
+    [
+        [v[0][0], v[1][0], v[2][0], v[3][0]],
+        [v[0][1], v[1][1], v[2][1], v[3][1]],
+        [v[0][2], v[1][2], v[2][2], v[3][2]],
+    ]
+}
+
+/// Vector `l` of three lanes of four (the inverse of [`lanes3`]).
+#[inline(always)]
+pub fn lane_of(a: &[[f64; 4]; 3], l: usize) -> V3 {
+    [a[0][l], a[1][l], a[2][l]]
+}
+
 impl Kin4 {
+    /// Four contacts' kinematics in lanes (the inverse of [`Kin4::lane`]).
+    #[inline(always)]
+    pub fn from_kins(k: [&Kin; 4]) -> Kin4 {
+        Kin4 {
+            del: lanes3([k[0].del, k[1].del, k[2].del, k[3].del]),
+            rsq: [k[0].rsq, k[1].rsq, k[2].rsq, k[3].rsq],
+            radi: [k[0].radi, k[1].radi, k[2].radi, k[3].radi],
+            radj: [k[0].radj, k[1].radj, k[2].radj, k[3].radj],
+            vr: lanes3([k[0].vr, k[1].vr, k[2].vr, k[3].vr]),
+            wi: lanes3([k[0].wi, k[1].wi, k[2].wi, k[3].wi]),
+            wj: lanes3([k[0].wj, k[1].wj, k[2].wj, k[3].wj]),
+            meff: [k[0].meff, k[1].meff, k[2].meff, k[3].meff],
+        }
+    }
+
     /// The [`Kin`] of lane `l`.
     #[inline(always)]
     pub fn lane(&self, l: usize) -> Kin {
-        let v = |a: &[[f64; 4]; 3]| [a[0][l], a[1][l], a[2][l]];
         Kin {
-            del: v(&self.del),
+            del: lane_of(&self.del, l),
             rsq: self.rsq[l],
             radi: self.radi[l],
             radj: self.radj[l],
-            vr: v(&self.vr),
-            wi: v(&self.wi),
-            wj: v(&self.wj),
+            vr: lane_of(&self.vr, l),
+            wi: lane_of(&self.wi, l),
+            wj: lane_of(&self.wj, l),
             meff: self.meff[l],
         }
     }
@@ -85,6 +115,14 @@ pub struct Force4 {
     pub tor: [[f64; 4]; 3],
     /// The centre distances √rsq.
     pub r: [f64; 4],
+}
+
+impl Force4 {
+    /// Force and `tor` of lane `l`.
+    #[inline(always)]
+    pub fn lane(&self, l: usize) -> (V3, V3) {
+        (lane_of(&self.f, l), lane_of(&self.tor, l))
+    }
 }
 
 /// A contact force model with a 3-component tangential history (shear displacement).
@@ -110,7 +148,7 @@ pub trait ContactModel: Sync + Send {
         let _ = lanes;
         let mut out = Force4::default();
         for l in 0..4 {
-            let mut s = [shear[0][l], shear[1][l], shear[2][l]];
+            let mut s = lane_of(shear, l);
             let cf = self.force(&k.lane(l), &mut s, dt, update);
             for a in 0..3 {
                 shear[a][l] = s[a];
