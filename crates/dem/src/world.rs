@@ -170,11 +170,12 @@ pub struct DemWorld<M: ContactModel> {
     /// One thread only: the j-side force and `tor` sums of every particle, accumulated by the
     /// pair pass itself in list order (the order in which pass 2 would gather them), so that pass
     /// 2 adds one record per particle instead of reading every incoming entry's buffer.
-    incoming: Vec<[f64; 6]>,
+    /// (Force and torque sums, so that pass 2 adds them as flat component arrays.)
+    incoming: [Vec<V3>; 2],
     /// Per particle (Δt/2)/m and (Δt/2)/(0.4 R² m), the LAMMPS `dtfm` and `dtirotate`, computed
     /// once with LAMMPS's expressions (so the kicks are bitwise those of computing them every
     /// step); zero for particles that never move, which makes the kick loops branch-free.
-    coef: Vec<[f64; 2]>,
+    coef: KickCoef,
     /// One past the last moving particle (set with `coef`): the integration loops stop there, as
     /// the particles behind it never move (the spatial sort puts them at the end).
     n_active: usize,
@@ -215,8 +216,8 @@ impl<M: ContactModel> DemWorld<M> {
             state,
             pool,
             scratch: Vec::new(),
-            incoming: Vec::new(),
-            coef: Vec::new(),
+            incoming: [Vec::new(), Vec::new()],
+            coef: KickCoef::default(),
             n_active: 0,
             simd: true,
         }
@@ -238,8 +239,8 @@ impl<M: ContactModel> DemWorld<M> {
     pub fn memory_bytes(&self) -> usize {
         use std::mem::size_of;
         self.state.memory_bytes()
-            + self.incoming.capacity() * size_of::<[f64; 6]>()
-            + self.coef.capacity() * size_of::<[f64; 2]>()
+            + (self.incoming[0].capacity() + self.incoming[1].capacity()) * size_of::<V3>()
+            + self.coef.heap_bytes()
             + self
                 .scratch
                 .iter()
@@ -315,17 +316,14 @@ impl<M: ContactModel> DemWorld<M> {
     fn initial_integrate(&mut self) -> bool {
         let dt = self.params.dt;
         let trig = 0.25 * self.params.skin * self.params.skin;
-        let p = &mut self.state.p;
-        let xr = &self.state.x_ref;
-        if xr.len() != p.x.len() {
+        if self.state.x_ref.len() != self.state.p.x.len() {
             return true;
         }
-        if self.coef.len() != p.len() {
-            self.coef = kick_coefficients(p, dt);
-            self.n_active = active_len(p);
-        }
+        self.refresh_coef();
+        let p = &mut self.state.p;
+        let xr = &self.state.x_ref;
         let na = self.n_active;
-        let coef = &self.coef[..na];
+        let (cv, cw) = (&self.coef.v[..na], &self.coef.w[..na]);
         let (x, v, omega, f, torque, xr) = (
             &mut p.x[..na],
             &mut p.v[..na],
@@ -334,16 +332,17 @@ impl<M: ContactModel> DemWorld<M> {
             &p.torque[..na],
             &xr[..na],
         );
+        let simd = self.simd;
         let maxd = match &self.pool {
-            None => kick_drift(x, v, omega, f, torque, coef, xr, dt),
+            None => kick_drift(x, v, omega, (f, torque), (cv, cw), xr, dt, simd),
             Some(pool) => pool.install(|| {
                 const C: usize = INTEGRATE_CHUNK;
                 x.par_chunks_mut(C)
                     .zip(v.par_chunks_mut(C))
                     .zip(omega.par_chunks_mut(C))
                     .zip(f.par_chunks(C).zip(torque.par_chunks(C)))
-                    .zip(coef.par_chunks(C).zip(xr.par_chunks(C)))
-                    .map(|((((x, v), w), (f, t)), (c, x0))| kick_drift(x, v, w, f, t, c, x0, dt))
+                    .zip((cv.par_chunks(C).zip(cw.par_chunks(C))).zip(xr.par_chunks(C)))
+                    .map(|((((x, v), w), ft), (c, x0))| kick_drift(x, v, w, ft, c, x0, dt, simd))
                     .reduce(|| 0.0, f64::max)
             }),
         };
@@ -367,7 +366,7 @@ impl<M: ContactModel> DemWorld<M> {
     }
 
     /// End of LAMMPS `final_integrate`: the second half kick was applied with the forces (see
-    /// [`Self::forces`]); `acc`, a sum of the kicked velocities, is finite exactly when every
+    /// [`Self::forces`]); `acc` (0, or NaN if a kicked velocity is not finite) is finite exactly when every
     /// state stayed finite.
     fn final_integrate(&mut self, acc: f64) -> Result<(), DemError> {
         if acc.is_finite() {
@@ -488,6 +487,16 @@ impl<M: ContactModel> DemWorld<M> {
             p.x[i][1] - (p.x[j][1] - s[1]),
             p.x[i][2] - (p.x[j][2] - s[2]),
         ]
+    }
+
+    /// The per-particle constants of the kicks and of the force pass ([`KickCoef`]), recomputed
+    /// when the particle set, Δt or gravity changed since they were computed.
+    fn refresh_coef(&mut self) {
+        let (n, dt, g) = (self.state.p.len(), self.params.dt, self.params.gravity);
+        if !self.coef.valid_for(n, dt, g) {
+            self.coef = kick_coefficients(&self.state.p, dt, g);
+            self.n_active = active_len(&self.state.p);
+        }
     }
 
     /// Reorder (or compact) the particles by `perm` (new → old), with their wall histories; the
@@ -739,14 +748,11 @@ impl<M: ContactModel> DemWorld<M> {
 
     /// [`Self::compute_forces`], and with `kick` also the second half kick v += Δt/2 F/m,
     /// ω += Δt/2 T/I of each particle block right after its forces are complete (one pass over
-    /// the particles instead of two). Returns a sum of the kicked velocities (0 without `kick`).
+    /// the particles instead of two). Returns 0, or NaN if a kicked velocity is not finite (0 without `kick`).
     fn forces(&mut self, update: bool, kick: bool) -> f64 {
         let dt = self.params.dt;
-        if kick && self.coef.len() != self.state.p.len() {
-            self.coef = kick_coefficients(&self.state.p, dt);
-            self.n_active = active_len(&self.state.p);
-        }
-        let (coef, n_active): (&[[f64; 2]], usize) = (&self.coef, self.n_active);
+        self.refresh_coef();
+        let (coef, n_active): (&KickCoef, usize) = (&self.coef, self.n_active);
         let n = self.state.p.len();
         let st = &mut self.state;
         let ne = st.nl.j.len();
@@ -829,7 +835,7 @@ impl<M: ContactModel> DemWorld<M> {
         };
         let simd = self.simd;
         let block_job = |(b, shear, pf, touch, fo, to, list): Job,
-                         incoming: Option<&mut [[f64; 6]]>|
+                         incoming: Option<(&mut [V3], &mut [V3])>|
          -> (u64, f64) {
             let e0 = offs[b * BLOCK] as usize;
             let e1 = e0 + shear.len();
@@ -888,7 +894,7 @@ impl<M: ContactModel> DemWorld<M> {
             (nt as u64, maxov)
         };
         let serial = self.pool.is_none();
-        let incoming: &mut Vec<[f64; 6]> = &mut self.incoming;
+        let [inc_f, inc_t] = &mut self.incoming;
         let results: Vec<(u64, f64)> = match &self.pool {
             Some(pool) => pool.install(|| {
                 jobs.into_par_iter()
@@ -896,11 +902,12 @@ impl<M: ContactModel> DemWorld<M> {
                     .collect()
             }),
             None => {
-                incoming.clear();
-                incoming.resize(n, [0.0; 6]);
-                let inc: &mut [[f64; 6]] = incoming;
+                for v in [&mut *inc_f, &mut *inc_t] {
+                    v.clear();
+                    v.resize(n, [0.0; 3]);
+                }
                 jobs.into_iter()
-                    .map(|job| block_job(job, Some(&mut *inc)))
+                    .map(|job| block_job(job, Some((&mut inc_f[..], &mut inc_t[..]))))
                     .collect()
             }
         };
@@ -912,16 +919,15 @@ impl<M: ContactModel> DemWorld<M> {
 
         // --- pass 2: incoming entries, walls, external force, gravity, torque -----------------
         let pf: &[[f64; 6]] = &st.pair_force;
-        let inc: Option<&[[f64; 6]]> = serial.then_some(&self.incoming[..]);
+        let inc: Option<(&[V3], &[V3])> = serial.then_some((&self.incoming[0], &self.incoming[1]));
         let in_offs: &[u32] = &st.nl.in_offs;
         let in_k: &[u32] = &st.nl.in_k;
         let walls: &[PlaneWall] = &self.params.walls;
         let nw = walls.len();
-        let g = self.params.gravity;
         let wall_pairs: &[(u32, u8)] = &st.wall_pairs;
         let wall_offs: &[u32] = &st.wall_block_offs;
         let p = &mut st.p;
-        let (radius, mass, pstate): (&[f64], &[f64], &[State]) = (&p.radius, &p.mass, &p.state);
+        let (radius, mass): (&[f64], &[f64]) = (&p.radius, &p.mass);
         let (x, f_ext): (&[V3], &[V3]) = (&p.x, &p.f_ext);
         type GJob<'a> = (
             usize,
@@ -955,17 +961,26 @@ impl<M: ContactModel> DemWorld<M> {
         }
         let gather_block = |(b, f, t, ws, vb, wb): GJob| -> (u64, f64, f64) {
             let i0 = b * BLOCK;
-            // incoming entries of each particle, summed without branches (non-touching entries
-            // hold zero force buffers)
-            for (li, (fj, tj)) in f.iter_mut().zip(t.iter_mut()).enumerate() {
-                let j = i0 + li;
-                let (af, at) = match inc {
-                    // one thread: summed by pass 1 in this very order
-                    Some(inc) => {
-                        let e = &inc[j];
-                        ([e[0], e[1], e[2]], [e[3], e[4], e[5]])
+            // incoming entries of each particle
+            match inc {
+                // one thread: summed by pass 1 in this very order
+                Some((inf, int)) => {
+                    let s = i0..i0 + f.len();
+                    let (inf, int) = (&inf[s.clone()], &int[s]);
+                    if simd {
+                        lanes::dispatch(
+                            #[inline(always)]
+                            |_| add_flat(f, inf) & add_flat(t, int),
+                        );
+                    } else {
+                        add_flat(f, inf);
+                        add_flat(t, int);
                     }
-                    None => {
+                }
+                // summed without branches (non-touching entries hold zero force buffers)
+                None => {
+                    for (li, (fj, tj)) in f.iter_mut().zip(t.iter_mut()).enumerate() {
+                        let j = i0 + li;
                         let q0 = in_offs[j] as usize;
                         let q1 = in_offs[j + 1] as usize;
                         let mut af = [0.0; 3];
@@ -979,15 +994,14 @@ impl<M: ContactModel> DemWorld<M> {
                             at[1] += e[4];
                             at[2] += e[5];
                         }
-                        (af, at)
+                        fj[0] += af[0];
+                        fj[1] += af[1];
+                        fj[2] += af[2];
+                        tj[0] += at[0];
+                        tj[1] += at[1];
+                        tj[2] += at[2];
                     }
-                };
-                fj[0] += af[0];
-                fj[1] += af[1];
-                fj[2] += af[2];
-                tj[0] += at[0];
-                tj[1] += at[1];
-                tj[2] += at[2];
+                }
             }
             let (w0, w1) = if nw > 0 {
                 (wall_offs[b] as usize, wall_offs[b + 1] as usize)
@@ -1013,36 +1027,26 @@ impl<M: ContactModel> DemWorld<M> {
             } else {
                 wall_pass(model, &win, (ws, vb, wb, f, t), None)
             };
-            for (li, (fi, ti)) in f.iter_mut().zip(t.iter_mut()).enumerate() {
-                let i = i0 + li;
-                let r = radius[i];
-                *ti = [-r * ti[0], -r * ti[1], -r * ti[2]];
-                let fe = f_ext[i];
-                if pstate[i].is_moving() {
-                    let m = mass[i];
-                    fi[0] += fe[0] + m * g[0];
-                    fi[1] += fe[1] + m * g[1];
-                    fi[2] += fe[2] + m * g[2];
-                } else {
-                    fi[0] += fe[0];
-                    fi[1] += fe[1];
-                    fi[2] += fe[2];
-                }
-            }
-            // the second half kick of the block's moving particles
-            let acc = if kick {
-                let na = n_active.clamp(i0, i0 + f.len()) - i0;
-                kick_slice(
-                    &mut vb[..na],
-                    &mut wb[..na],
-                    &f[..na],
-                    &t[..na],
-                    &coef[i0..i0 + na],
+            // torque, external force and gravity, then the second half kick of the block's
+            // moving particles
+            let i1 = i0 + f.len();
+            let na = if kick { n_active.clamp(i0, i1) - i0 } else { 0 };
+            let blk = BlockIn {
+                f_ext: &f_ext[i0..i1],
+                neg_r: &coef.neg_r[i0..i1],
+                mg: &coef.mg[i0..i1],
+                cv: &coef.v[i0..i0 + na],
+                cw: &coef.w[i0..i0 + na],
+            };
+            let ok = if simd {
+                lanes::dispatch(
+                    #[inline(always)]
+                    |_| finish_block(&blk, (f, t), (&mut vb[..na], &mut wb[..na])),
                 )
             } else {
-                0.0
+                finish_block(&blk, (f, t), (&mut vb[..na], &mut wb[..na]))
             };
-            (wc, wov, acc)
+            (wc, wov, if ok { 0.0 } else { f64::NAN })
         };
         let wres: Vec<(u64, f64, f64)> = match &self.pool {
             Some(pool) => pool.install(|| gjobs.into_par_iter().map(gather_block).collect()),
@@ -1418,7 +1422,7 @@ fn wall_pass<M: ContactModel>(
 type PairOut<'a> = (
     &'a mut [V3],
     &'a mut [[f64; 6]],
-    Option<&'a mut [[f64; 6]]>,
+    Option<(&'a mut [V3], &'a mut [V3])>,
     (&'a mut [V3], &'a mut [V3], usize),
 );
 
@@ -1459,15 +1463,17 @@ fn contact_pass<M: ContactModel>(
             }
             fo[i - i0] = af;
             to[i - i0] = at;
-            if let Some(inc) = incoming.as_deref_mut() {
+            if let Some((inf, int)) = incoming.as_mut() {
                 // the same operations, in the same (list) order, as the gather of pass 2
-                let e = &mut inc[inp.js[kk + e0] as usize];
+                let j = inp.js[kk + e0] as usize;
+                let e = &mut inf[j];
                 e[0] -= f[0];
                 e[1] -= f[1];
                 e[2] -= f[2];
-                e[3] += t[0];
-                e[4] += t[1];
-                e[5] += t[2];
+                let e = &mut int[j];
+                e[0] += t[0];
+                e[1] += t[1];
+                e[2] += t[2];
             }
             let ov = ($radsum - $r) * $inv_2rmin;
             maxov = maxov.max(ov);
@@ -1505,20 +1511,112 @@ fn contact_pass<M: ContactModel>(
     maxov
 }
 
-/// Per-particle kick coefficients (see `DemWorld::coef`).
-fn kick_coefficients(p: &Particles, dt: f64) -> Vec<[f64; 2]> {
+/// Per-particle kick coefficients (see `DemWorld::coef`) and the force pass's constants.
+fn kick_coefficients(p: &Particles, dt: f64, g: V3) -> KickCoef {
     let dtf = 0.5 * dt;
     let dtfrotate = dtf / 0.4;
-    (0..p.len())
-        .map(|i| {
-            if p.state[i] == State::Moving {
-                let (m, r) = (p.mass[i], p.radius[i]);
-                [dtf / m, dtfrotate / (r * r * m)]
-            } else {
-                [0.0, 0.0]
-            }
-        })
-        .collect()
+    let n = p.len();
+    let mut c = KickCoef {
+        v: Vec::with_capacity(n),
+        w: Vec::with_capacity(n),
+        neg_r: Vec::with_capacity(n),
+        mg: Vec::with_capacity(n),
+        dt,
+        g,
+    };
+    for i in 0..n {
+        let (m, r) = (p.mass[i], p.radius[i]);
+        let (dtfm, dtirotate) = if p.state[i] == State::Moving {
+            (dtf / m, dtfrotate / (r * r * m))
+        } else {
+            (0.0, 0.0)
+        };
+        c.v.push([dtfm; 3]);
+        c.w.push([dtirotate; 3]);
+        c.neg_r.push([-r; 3]);
+        c.mg.push(if p.state[i].is_moving() {
+            [m * g[0], m * g[1], m * g[2]]
+        } else {
+            // F + (F_ext + −0) = F + F_ext for every F_ext, signed zeros included
+            [-0.0; 3]
+        });
+    }
+    c
+}
+
+/// Per-particle constants of the kicks and of the end of the force pass, each repeated for the
+/// three components, so that those loops run over flat component arrays (`[V3]` seen as
+/// `[f64]`): loops of independent element operations that the compiler vectorises, instead of
+/// per-particle code with a broadcast coefficient. Every element sees the operations of the
+/// per-particle code in the same order, so the state is bitwise the same.
+#[derive(Debug, Clone, Default)]
+struct KickCoef {
+    /// (Δt/2)/m, three times per particle (0 if it does not move).
+    v: Vec<V3>,
+    /// (Δt/2)/(0.4 R² m), three times per particle (0 if it does not move).
+    w: Vec<V3>,
+    /// −R, three times per particle (the torque T = −R τ of the pair pass's τ sums).
+    neg_r: Vec<V3>,
+    /// m g of a moving particle, −0.0 otherwise.
+    mg: Vec<V3>,
+    /// The Δt and gravity they were computed for.
+    dt: f64,
+    g: V3,
+}
+
+impl KickCoef {
+    fn valid_for(&self, n: usize, dt: f64, g: V3) -> bool {
+        self.v.len() == n
+            && self.dt.to_bits() == dt.to_bits()
+            && (0..3).all(|a| self.g[a].to_bits() == g[a].to_bits())
+    }
+
+    fn clear(&mut self) {
+        self.v.clear();
+        self.w.clear();
+        self.neg_r.clear();
+        self.mg.clear();
+    }
+
+    fn heap_bytes(&self) -> usize {
+        let n = self.v.capacity() + self.w.capacity() + self.neg_r.capacity() + self.mg.capacity();
+        n * std::mem::size_of::<V3>()
+    }
+}
+
+/// The per-particle inputs of [`finish_block`] for one block.
+struct BlockIn<'a> {
+    f_ext: &'a [V3],
+    neg_r: &'a [V3],
+    mg: &'a [V3],
+    /// Kick coefficients of the block's moving particles (the first `cv.len()`).
+    cv: &'a [V3],
+    cw: &'a [V3],
+}
+
+/// End of a block's forces over flat component arrays: T = (−R) τ and F += F_ext + m g; then
+/// the second half kick of the block's first `v.len()` particles (the moving ones). Returns
+/// whether the kicked velocities are finite.
+#[inline(always)]
+fn finish_block(
+    b: &BlockIn,
+    (f, t): (&mut [V3], &mut [V3]),
+    (v, w): (&mut [V3], &mut [V3]),
+) -> bool {
+    let tf = t.as_flattened_mut();
+    for (t, &nr) in tf.iter_mut().zip(b.neg_r.as_flattened()) {
+        *t *= nr;
+    }
+    let ff = f.as_flattened_mut();
+    for ((f, &fe), &mg) in ff
+        .iter_mut()
+        .zip(b.f_ext.as_flattened())
+        .zip(b.mg.as_flattened())
+    {
+        *f += fe + mg;
+    }
+    let na = v.len();
+    kick_flat(v, &f[..na], b.cv) & kick_flat(w, &t[..na], b.cw)
 }
 
 /// Per list entry the effective mass (LAMMPS: immobile partners have infinite mass, so m_eff is
@@ -1558,58 +1656,94 @@ fn kick_drift(
     x: &mut [V3],
     v: &mut [V3],
     w: &mut [V3],
-    f: &[V3],
-    t: &[V3],
-    coef: &[[f64; 2]],
+    ft: (&[V3], &[V3]),
+    c: (&[V3], &[V3]),
+    x0: &[V3],
+    dt: f64,
+    simd: bool,
+) -> f64 {
+    if simd {
+        lanes::dispatch(
+            #[inline(always)]
+            |_| kick_drift_flat(x, v, w, ft, c, x0, dt),
+        )
+    } else {
+        kick_drift_flat(x, v, w, ft, c, x0, dt)
+    }
+}
+
+/// Particles per chunk of [`kick_drift_flat`]: the displacement pass re-reads the chunk's
+/// positions from L1.
+const KICK_CHUNK: usize = 64;
+
+/// [`kick_drift`] over flat component arrays, chunk by chunk: v += c_v F, ω += c_ω T, x += Δt v
+/// as loops of independent element operations (vectorised where compiled with AVX2), then the
+/// squared displacements, summed per particle as ((dx² + dy²) + dz²). Every element sees the
+/// operations of the per-particle code in the same order: bitwise the same state.
+#[inline(always)]
+fn kick_drift_flat(
+    x: &mut [V3],
+    v: &mut [V3],
+    w: &mut [V3],
+    (f, t): (&[V3], &[V3]),
+    (cv, cw): (&[V3], &[V3]),
     x0: &[V3],
     dt: f64,
 ) -> f64 {
+    const P: usize = KICK_CHUNK;
     let mut maxd: f64 = 0.0;
-    let it = x
-        .iter_mut()
-        .zip(v.iter_mut())
-        .zip(w.iter_mut())
-        .zip(f.iter().zip(t.iter()))
-        .zip(coef.iter().zip(x0.iter()));
-    for ((((x, v), w), (f, t)), (&c, x0)) in it {
-        half_kick(v, w, f, t, c);
-        x[0] += dt * v[0];
-        x[1] += dt * v[1];
-        x[2] += dt * v[2];
-        let d = (x[0] - x0[0]) * (x[0] - x0[0])
-            + (x[1] - x0[1]) * (x[1] - x0[1])
-            + (x[2] - x0[2]) * (x[2] - x0[2]);
-        maxd = maxd.max(d);
+    let mut sq = [0.0f64; 3 * P];
+    let chunks = x
+        .chunks_mut(P)
+        .zip(v.chunks_mut(P))
+        .zip(w.chunks_mut(P))
+        .zip(f.chunks(P).zip(t.chunks(P)))
+        .zip(cv.chunks(P).zip(cw.chunks(P)))
+        .zip(x0.chunks(P));
+    for (((((x, v), w), (f, t)), (cv, cw)), x0) in chunks {
+        let (xf, vf, wf) = (
+            x.as_flattened_mut(),
+            v.as_flattened_mut(),
+            w.as_flattened_mut(),
+        );
+        for ((v, &c), &f) in vf.iter_mut().zip(cv.as_flattened()).zip(f.as_flattened()) {
+            *v += c * f;
+        }
+        for ((w, &c), &t) in wf.iter_mut().zip(cw.as_flattened()).zip(t.as_flattened()) {
+            *w += c * t;
+        }
+        for (x, &v) in xf.iter_mut().zip(vf.iter()) {
+            *x += dt * v;
+        }
+        let sq = &mut sq[..xf.len()];
+        for ((s, &x), &x0) in sq.iter_mut().zip(xf.iter()).zip(x0.as_flattened()) {
+            let d = x - x0;
+            *s = d * d;
+        }
+        for s in sq.chunks_exact(3) {
+            maxd = maxd.max(s[0] + s[1] + s[2]);
+        }
     }
     maxd
 }
 
-/// v += (Δt/2) F/m and ω += (Δt/2) T/I with the precomputed coefficients `[dtfm, dtirotate]`.
+/// y += x over flat component arrays (returns `true`, for `&` chaining).
 #[inline(always)]
-fn half_kick(v: &mut V3, w: &mut V3, f: &V3, t: &V3, [dtfm, dtirotate]: [f64; 2]) {
-    v[0] += dtfm * f[0];
-    v[1] += dtfm * f[1];
-    v[2] += dtfm * f[2];
-    w[0] += dtirotate * t[0];
-    w[1] += dtirotate * t[1];
-    w[2] += dtirotate * t[2];
+fn add_flat(y: &mut [V3], x: &[V3]) -> bool {
+    for (y, &x) in y.as_flattened_mut().iter_mut().zip(x.as_flattened()) {
+        *y += x;
+    }
+    true
 }
 
-/// Second half kick (final_integrate); returns a sum of the velocities whose finiteness tells
-/// whether every state stayed finite (x and ω can only turn non-finite through v or T, and T
-/// turns v non-finite in the same step).
-fn kick_slice(v: &mut [V3], w: &mut [V3], f: &[V3], t: &[V3], coef: &[[f64; 2]]) -> f64 {
-    let mut acc = 0.0;
-    let it = v
-        .iter_mut()
-        .zip(w.iter_mut())
-        .zip(f.iter().zip(t.iter()))
-        .zip(coef.iter());
-    for (((v, w), (f, t)), &c) in it {
-        half_kick(v, w, f, t, c);
-        acc += v[0] + v[1] + v[2] + (w[0] + w[1] + w[2]);
+/// y += c x over flat component arrays; whether every new y is finite.
+#[inline(always)]
+fn kick_flat(y: &mut [V3], x: &[V3], c: &[V3]) -> bool {
+    let yf = y.as_flattened_mut();
+    for ((y, &c), &x) in yf.iter_mut().zip(c.as_flattened()).zip(x.as_flattened()) {
+        *y += c * x;
     }
-    acc
+    yf.iter().fold(true, |ok, y| ok & y.is_finite())
 }
 
 /// Elastic energy of a contact, for conservation checks.
@@ -1694,5 +1828,198 @@ impl DemState {
             + self.touch.capacity()
             + self.wall_pairs.capacity() * 8
             + self.wall_block_offs.capacity() * 4
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    /// LAMMPS `fix nve/sphere` initial_integrate per particle (the code the flat loops replaced).
+    fn reference_kick_drift(p: &mut Particles, x0: &[V3], dt: f64) -> Vec<f64> {
+        let dtf = 0.5 * dt;
+        let mut disp = Vec::new();
+        for i in 0..p.len() {
+            if p.state[i] != State::Moving {
+                continue;
+            }
+            let (m, r) = (p.mass[i], p.radius[i]);
+            let (dtfm, dtirotate) = (dtf / m, dtf / 0.4 / (r * r * m));
+            for a in 0..3 {
+                p.v[i][a] += dtfm * p.f[i][a];
+            }
+            for a in 0..3 {
+                p.omega[i][a] += dtirotate * p.torque[i][a];
+            }
+            for a in 0..3 {
+                p.x[i][a] += dt * p.v[i][a];
+            }
+            let d = (p.x[i][0] - x0[i][0]) * (p.x[i][0] - x0[i][0])
+                + (p.x[i][1] - x0[i][1]) * (p.x[i][1] - x0[i][1])
+                + (p.x[i][2] - x0[i][2]) * (p.x[i][2] - x0[i][2]);
+            disp.push(d);
+        }
+        disp
+    }
+
+    /// The end of the force pass per particle (T = −R τ, F += F_ext (+ m g when moving)) and
+    /// the final half kick.
+    fn reference_finish(p: &mut Particles, g: V3, dt: f64) {
+        let dtf = 0.5 * dt;
+        for i in 0..p.len() {
+            let r = p.radius[i];
+            let t = p.torque[i];
+            p.torque[i] = [-r * t[0], -r * t[1], -r * t[2]];
+            let fe = p.f_ext[i];
+            let m = p.mass[i];
+            for a in 0..3 {
+                if p.state[i].is_moving() {
+                    p.f[i][a] += fe[a] + m * g[a];
+                } else {
+                    p.f[i][a] += fe[a];
+                }
+            }
+            if p.state[i] == State::Moving {
+                let (dtfm, dtirotate) = (dtf / m, dtf / 0.4 / (r * r * m));
+                for a in 0..3 {
+                    p.v[i][a] += dtfm * p.f[i][a];
+                    p.omega[i][a] += dtirotate * p.torque[i][a];
+                }
+            }
+        }
+    }
+
+    fn random_particles(n: usize, rng: &mut ChaCha8Rng) -> Particles {
+        let mut p = Particles::default();
+        for i in 0..n {
+            let r = rng.gen_range(0.3e-3..0.6e-3);
+            let x = [rng.gen::<f64>(), rng.gen::<f64>(), rng.gen::<f64>()];
+            let state = match i % 7 {
+                5 => State::Fixed,
+                6 => State::Held,
+                _ => State::Moving,
+            };
+            let mut v3 = |s: f64| -> V3 { std::array::from_fn(|_| s * rng.gen_range(-1.0..1.0)) };
+            let (v, w) = (v3(0.5), v3(100.0));
+            p.push(i as u64, x, v, w, r, 2650.0, state);
+            p.f[i] = v3(1e-3);
+            p.torque[i] = v3(1e-6);
+            p.f_ext[i] = if i % 3 == 0 {
+                [-0.0, 0.0, -0.0]
+            } else {
+                v3(1e-4)
+            };
+        }
+        // immobile particles last, as the spatial sort keeps them
+        let mut order: Vec<u32> = (0..n as u32).collect();
+        order.sort_by_key(|&i| !p.state[i as usize].is_moving());
+        p.permute(&order);
+        p
+    }
+
+    fn bits(v: &[V3]) -> Vec<u64> {
+        v.iter().flatten().map(|x| x.to_bits()).collect()
+    }
+
+    #[test]
+    fn flat_component_kicks_and_force_finish_equal_the_per_particle_lammps_code_bitwise() {
+        let (dt, g) = (1.85e-6, [0.0, -9.81, 0.3]);
+        for simd in [false, true] {
+            // 203 particles: several kick chunks and a partial one
+            let mut rng = ChaCha8Rng::seed_from_u64(7);
+            let p0 = random_particles(203, &mut rng);
+            let x0: Vec<V3> =
+                p0.x.iter()
+                    .map(|x| std::array::from_fn(|a| x[a] - 1e-4 * rng.gen::<f64>()))
+                    .collect();
+            let c = kick_coefficients(&p0, dt, g);
+            let na = active_len(&p0);
+            assert!(na < p0.len(), "some immobile particles at the end");
+
+            let mut want = p0.clone();
+            let disp = reference_kick_drift(&mut want, &x0, dt);
+            let maxd_want = disp.iter().fold(0.0f64, |m, &d| m.max(d));
+            // every particle's squared displacement, one particle at a time
+            for (i, &d) in disp.iter().enumerate() {
+                let mut one = p0.clone();
+                let s = i..i + 1;
+                let di = kick_drift(
+                    &mut one.x[s.clone()],
+                    &mut one.v[s.clone()],
+                    &mut one.omega[s.clone()],
+                    (&one.f[s.clone()], &one.torque[s.clone()]),
+                    (&c.v[s.clone()], &c.w[s.clone()]),
+                    &x0[s],
+                    dt,
+                    simd,
+                );
+                assert_eq!(di.to_bits(), d.to_bits(), "particle {i}");
+            }
+            let mut got = p0.clone();
+            let maxd = kick_drift(
+                &mut got.x[..na],
+                &mut got.v[..na],
+                &mut got.omega[..na],
+                (&got.f[..na], &got.torque[..na]),
+                (&c.v[..na], &c.w[..na]),
+                &x0[..na],
+                dt,
+                simd,
+            );
+            assert_eq!(maxd.to_bits(), maxd_want.to_bits());
+            for (a, b) in [
+                (&got.x, &want.x),
+                (&got.v, &want.v),
+                (&got.omega, &want.omega),
+            ] {
+                assert_eq!(bits(a), bits(b), "simd {simd}");
+            }
+
+            let mut want = p0.clone();
+            reference_finish(&mut want, g, dt);
+            let mut got = p0.clone();
+            let blk = BlockIn {
+                f_ext: &got.f_ext,
+                neg_r: &c.neg_r,
+                mg: &c.mg,
+                cv: &c.v[..na],
+                cw: &c.w[..na],
+            };
+            let (f, t) = (&mut got.f, &mut got.torque);
+            let (v, w) = (&mut got.v[..na], &mut got.omega[..na]);
+            let ok = if simd {
+                lanes::dispatch(|_| finish_block(&blk, (f, t), (v, w)))
+            } else {
+                finish_block(&blk, (f, t), (v, w))
+            };
+            assert!(ok);
+            for (a, b) in [
+                (&got.f, &want.f),
+                (&got.torque, &want.torque),
+                (&got.v, &want.v),
+                (&got.omega, &want.omega),
+            ] {
+                assert_eq!(bits(a), bits(b), "simd {simd}");
+            }
+
+            // a non-finite force makes the kick report it
+            let mut bad = p0.clone();
+            bad.f[na / 2][1] = f64::INFINITY;
+            let blk = BlockIn {
+                f_ext: &bad.f_ext,
+                neg_r: &c.neg_r,
+                mg: &c.mg,
+                cv: &c.v[..na],
+                cw: &c.w[..na],
+            };
+            let (f, t) = (&mut bad.f, &mut bad.torque);
+            assert!(!finish_block(
+                &blk,
+                (f, t),
+                (&mut bad.v[..na], &mut bad.omega[..na])
+            ));
+        }
     }
 }
