@@ -298,7 +298,15 @@ impl SplitOp {
         }
         for _ in 0..steps {
             for ax in &self.axes {
-                for seg in &ax.segs {
+                // two segments at a time: their recurrences are independent chains (the
+                // segments of one axis share no cell), so interleaving them hides the latency of
+                // each chain's multiply–add without changing any operation
+                let pairs = ax.segs.chunks_exact(2);
+                let rest = pairs.remainder();
+                for pair in pairs {
+                    ax.solve_fixed2(&pair[0], &pair[1], &mut buf);
+                }
+                for seg in rest {
                     ax.solve_fixed(seg, &mut buf);
                 }
             }
@@ -334,6 +342,65 @@ impl AxisOp {
                 carry[f] = v;
             }
         }
+        self.head_fixed(seg, buf);
+    }
+
+    /// [`AxisOp::solve_fixed`] of two segments (no shared cell) with their sweeps interleaved:
+    /// each segment sees exactly the operations, in the order, of `solve_fixed`.
+    #[inline]
+    fn solve_fixed2<const N: usize>(&self, sa: &Seg, sb: &Seg, buf: &mut [[f64; N]]) {
+        let ca = &self.entries[sa.start as usize..sa.end as usize];
+        let cb = &self.entries[sb.start as usize..sb.end as usize];
+        let m = ca.len().min(cb.len());
+        #[inline(always)]
+        fn fwd<const N: usize>(en: &Entry, buf: &mut [[f64; N]], carry: &mut [f64; N]) {
+            let row = &mut buf[en.cell as usize];
+            for f in 0..N {
+                let g = en.a * row[f] + en.b * carry[f];
+                row[f] = g;
+                carry[f] = g;
+            }
+        }
+        #[inline(always)]
+        fn bwd<const N: usize>(en: &Entry, buf: &mut [[f64; N]], carry: &mut [f64; N]) {
+            let row = &mut buf[en.cell as usize];
+            for f in 0..N {
+                let v = row[f] + en.e * carry[f];
+                row[f] = v;
+                carry[f] = v;
+            }
+        }
+        let (mut pa, mut pb) = ([0.0; N], [0.0; N]);
+        for (ea, eb) in ca[..m].iter().zip(&cb[..m]) {
+            fwd(ea, buf, &mut pa);
+            fwd(eb, buf, &mut pb);
+        }
+        for en in &ca[m..] {
+            fwd(en, buf, &mut pa);
+        }
+        for en in &cb[m..] {
+            fwd(en, buf, &mut pb);
+        }
+        let (mut pa, mut pb) = ([0.0; N], [0.0; N]);
+        for (ea, eb) in ca.iter().rev().zip(cb.iter().rev()) {
+            bwd(ea, buf, &mut pa);
+            bwd(eb, buf, &mut pb);
+        }
+        for en in ca[..ca.len() - m].iter().rev() {
+            bwd(en, buf, &mut pa);
+        }
+        for en in cb[..cb.len() - m].iter().rev() {
+            bwd(en, buf, &mut pb);
+        }
+        self.head_fixed(sa, buf);
+        self.head_fixed(sb, buf);
+    }
+
+    /// The head node of a cyclic segment and its correction of the chain (nothing for an open
+    /// segment).
+    #[inline]
+    fn head_fixed<const N: usize>(&self, seg: &Seg, buf: &mut [[f64; N]]) {
+        let ch = &self.entries[seg.start as usize..seg.end as usize];
         if seg.head != NONE {
             let hd = &self.heads[seg.head as usize];
             let first = buf[ch[0].cell as usize];
