@@ -16,7 +16,7 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::contact::{lane_of, lanes, lanes3, ContactForce, ContactModel, Kin, Kin4, Lanes};
-use crate::neighbor::{self, BoxDims, BuildInput, NeighborList};
+use crate::neighbor::{self, BoxDims, BuildInput, NeighborList, ZERO_CODE};
 use crate::particles::{Particles, State};
 use crate::walls::PlaneWall;
 
@@ -855,12 +855,19 @@ impl<M: ContactModel> DemWorld<M> {
             {
                 let i = ii as usize;
                 let j = jj as usize;
-                let s = shifts[code as usize];
                 let xi = px[i];
                 let xj = px[j];
-                let d0 = xi[0] - (xj[0] - s[0]);
-                let d1 = xi[1] - (xj[1] - s[1]);
-                let d2 = xi[2] - (xj[2] - s[2]);
+                // an unshifted image (most entries) without the table lookup: x − (y − 0) = x − y
+                let (d0, d1, d2) = if code == ZERO_CODE {
+                    (xi[0] - xj[0], xi[1] - xj[1], xi[2] - xj[2])
+                } else {
+                    let s = shifts[code as usize];
+                    (
+                        xi[0] - (xj[0] - s[0]),
+                        xi[1] - (xj[1] - s[1]),
+                        xi[2] - (xj[2] - s[2]),
+                    )
+                };
                 let rsq = d0 * d0 + d1 * d1 + d2 * d2;
                 let radsum = prad[i] + prad[j];
                 let t = rsq < radsum * radsum;
