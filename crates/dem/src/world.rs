@@ -1040,7 +1040,7 @@ impl<M: ContactModel> DemWorld<M> {
             let na = if kick { n_active.clamp(i0, i1) - i0 } else { 0 };
             let blk = BlockIn {
                 f_ext: &f_ext[i0..i1],
-                neg_r: &coef.neg_r[i0..i1],
+                radius: &radius[i0..i1],
                 mg: &coef.mg[i0..i1],
                 cv: &coef.v[i0..i0 + na],
                 cw: &coef.w[i0..i0 + na],
@@ -1526,7 +1526,6 @@ fn kick_coefficients(p: &Particles, dt: f64, g: V3) -> KickCoef {
     let mut c = KickCoef {
         v: Vec::with_capacity(n),
         w: Vec::with_capacity(n),
-        neg_r: Vec::with_capacity(n),
         mg: Vec::with_capacity(n),
         dt,
         g,
@@ -1540,7 +1539,6 @@ fn kick_coefficients(p: &Particles, dt: f64, g: V3) -> KickCoef {
         };
         c.v.push([dtfm; 3]);
         c.w.push([dtirotate; 3]);
-        c.neg_r.push([-r; 3]);
         c.mg.push(if p.state[i].is_moving() {
             [m * g[0], m * g[1], m * g[2]]
         } else {
@@ -1562,8 +1560,6 @@ struct KickCoef {
     v: Vec<V3>,
     /// (Δt/2)/(0.4 R² m), three times per particle (0 if it does not move).
     w: Vec<V3>,
-    /// −R, three times per particle (the torque T = −R τ of the pair pass's τ sums).
-    neg_r: Vec<V3>,
     /// m g of a moving particle, −0.0 otherwise.
     mg: Vec<V3>,
     /// The Δt and gravity they were computed for.
@@ -1581,12 +1577,11 @@ impl KickCoef {
     fn clear(&mut self) {
         self.v.clear();
         self.w.clear();
-        self.neg_r.clear();
         self.mg.clear();
     }
 
     fn heap_bytes(&self) -> usize {
-        let n = self.v.capacity() + self.w.capacity() + self.neg_r.capacity() + self.mg.capacity();
+        let n = self.v.capacity() + self.w.capacity() + self.mg.capacity();
         n * std::mem::size_of::<V3>()
     }
 }
@@ -1594,15 +1589,15 @@ impl KickCoef {
 /// The per-particle inputs of [`finish_block`] for one block.
 struct BlockIn<'a> {
     f_ext: &'a [V3],
-    neg_r: &'a [V3],
+    radius: &'a [f64],
     mg: &'a [V3],
     /// Kick coefficients of the block's moving particles (the first `cv.len()`).
     cv: &'a [V3],
     cw: &'a [V3],
 }
 
-/// End of a block's forces over flat component arrays: T = (−R) τ and F += F_ext + m g; then
-/// the second half kick of the block's first `v.len()` particles (the moving ones). Returns
+/// End of a block's forces: T = (−R) τ per particle, F += F_ext + m g over flat component arrays;
+/// then the second half kick of the block's first `v.len()` particles (the moving ones). Returns
 /// whether the kicked velocities are finite.
 #[inline(always)]
 fn finish_block(
@@ -1610,9 +1605,9 @@ fn finish_block(
     (f, t): (&mut [V3], &mut [V3]),
     (v, w): (&mut [V3], &mut [V3]),
 ) -> bool {
-    let tf = t.as_flattened_mut();
-    for (t, &nr) in tf.iter_mut().zip(b.neg_r.as_flattened()) {
-        *t *= nr;
+    // per particle (a repeated −R array would cost 24 B per particle for no measurable gain)
+    for (t, &r) in t.iter_mut().zip(b.radius) {
+        *t = [-r * t[0], -r * t[1], -r * t[2]];
     }
     let ff = f.as_flattened_mut();
     for ((f, &fe), &mg) in ff
@@ -1989,7 +1984,7 @@ mod tests {
             let mut got = p0.clone();
             let blk = BlockIn {
                 f_ext: &got.f_ext,
-                neg_r: &c.neg_r,
+                radius: &p0.radius,
                 mg: &c.mg,
                 cv: &c.v[..na],
                 cw: &c.w[..na],
@@ -2016,7 +2011,7 @@ mod tests {
             bad.f[na / 2][1] = f64::INFINITY;
             let blk = BlockIn {
                 f_ext: &bad.f_ext,
-                neg_r: &c.neg_r,
+                radius: &p0.radius,
                 mg: &c.mg,
                 cv: &c.v[..na],
                 cw: &c.w[..na],
