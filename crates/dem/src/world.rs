@@ -1983,7 +1983,7 @@ mod tests {
             reference_finish(&mut want, g, dt);
             let mut got = p0.clone();
             let blk = BlockIn {
-                f_ext: &got.f_ext,
+                f_ext: &p0.f_ext,
                 radius: &p0.radius,
                 mg: &c.mg,
                 cv: &c.v[..na],
@@ -2009,13 +2009,6 @@ mod tests {
             // a non-finite force makes the kick report it
             let mut bad = p0.clone();
             bad.f[na / 2][1] = f64::INFINITY;
-            let blk = BlockIn {
-                f_ext: &bad.f_ext,
-                radius: &p0.radius,
-                mg: &c.mg,
-                cv: &c.v[..na],
-                cw: &c.w[..na],
-            };
             let (f, t) = (&mut bad.f, &mut bad.torque);
             assert!(!finish_block(
                 &blk,
