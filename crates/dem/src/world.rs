@@ -169,8 +169,8 @@ pub struct DemWorld<M: ContactModel> {
     scratch: Vec<Vec<u32>>,
     /// One thread only: the j-side force and `tor` sums of every particle, accumulated by the
     /// pair pass itself in list order (the order in which pass 2 would gather them), so that pass
-    /// 2 adds one record per particle instead of reading every incoming entry's buffer.
-    /// (Force and torque sums, so that pass 2 adds them as flat component arrays.)
+    /// 2 adds one record per particle instead of reading every incoming entry's buffer: the
+    /// force sums and the `tor` sums, two arrays that pass 2 adds as flat component arrays.
     incoming: [Vec<V3>; 2],
     /// Per particle (Δt/2)/m and (Δt/2)/(0.4 R² m), the LAMMPS `dtfm` and `dtirotate`, computed
     /// once with LAMMPS's expressions (so the kicks are bitwise those of computing them every
@@ -290,9 +290,9 @@ impl<M: ContactModel> DemWorld<M> {
             self.check_inside()?;
         }
         // forces and the final half kick in one pass over the particles
-        let acc = self.forces(true, true);
+        let finite = self.forces(true, true);
         self.state.step += 1;
-        self.final_integrate(acc)?;
+        self.final_integrate(finite)?;
         self.check_overlap()?;
         Ok(rebuilt)
     }
@@ -366,10 +366,10 @@ impl<M: ContactModel> DemWorld<M> {
     }
 
     /// End of LAMMPS `final_integrate`: the second half kick was applied with the forces (see
-    /// [`Self::forces`]); `acc` (0, or NaN if a kicked velocity is not finite) is finite exactly when every
-    /// state stayed finite.
-    fn final_integrate(&mut self, acc: f64) -> Result<(), DemError> {
-        if acc.is_finite() {
+    /// [`Self::forces`]); `finite`, whether every kicked velocity is finite, is true exactly when
+    /// every state stayed finite.
+    fn final_integrate(&mut self, finite: bool) -> Result<(), DemError> {
+        if finite {
             return Ok(());
         }
         Err(self.diagnose_state())
@@ -748,8 +748,9 @@ impl<M: ContactModel> DemWorld<M> {
 
     /// [`Self::compute_forces`], and with `kick` also the second half kick v += Δt/2 F/m,
     /// ω += Δt/2 T/I of each particle block right after its forces are complete (one pass over
-    /// the particles instead of two). Returns 0, or NaN if a kicked velocity is not finite (0 without `kick`).
-    fn forces(&mut self, update: bool, kick: bool) -> f64 {
+    /// the particles instead of two). Returns whether every kicked velocity and angular velocity
+    /// is finite (true without `kick`).
+    fn forces(&mut self, update: bool, kick: bool) -> bool {
         let dt = self.params.dt;
         self.refresh_coef();
         let (coef, n_active): (&KickCoef, usize) = (&self.coef, self.n_active);
@@ -855,19 +856,7 @@ impl<M: ContactModel> DemWorld<M> {
             {
                 let i = ii as usize;
                 let j = jj as usize;
-                let xi = px[i];
-                let xj = px[j];
-                // an unshifted image (most entries) without the table lookup: x − (y − 0) = x − y
-                let (d0, d1, d2) = if code == ZERO_CODE {
-                    (xi[0] - xj[0], xi[1] - xj[1], xi[2] - xj[2])
-                } else {
-                    let s = shifts[code as usize];
-                    (
-                        xi[0] - (xj[0] - s[0]),
-                        xi[1] - (xj[1] - s[1]),
-                        xi[2] - (xj[2] - s[2]),
-                    )
-                };
+                let [d0, d1, d2] = pin.delta(i, j, code);
                 let rsq = d0 * d0 + d1 * d1 + d2 * d2;
                 let radsum = prad[i] + prad[j];
                 let t = rsq < radsum * radsum;
@@ -890,14 +879,11 @@ impl<M: ContactModel> DemWorld<M> {
             fo.fill([0.0; 3]);
             to.fill([0.0; 3]);
             let out = (shear, pf, incoming, (fo, to, i0));
-            let maxov = if simd {
-                lanes::dispatch(
-                    #[inline(always)]
-                    |ln| contact_pass(model, &pin, e0, list, out, ln),
-                )
-            } else {
-                contact_pass(model, &pin, e0, list, out, None)
-            };
+            let maxov = lanes::dispatch_if(
+                simd,
+                #[inline(always)]
+                |ln| contact_pass(model, &pin, e0, list, out, ln),
+            );
             (nt as u64, maxov)
         };
         let serial = self.pool.is_none();
@@ -966,7 +952,7 @@ impl<M: ContactModel> DemWorld<M> {
                 gjobs.push((b, a, c, d, e, g));
             }
         }
-        let gather_block = |(b, f, t, ws, vb, wb): GJob| -> (u64, f64, f64) {
+        let gather_block = |(b, f, t, ws, vb, wb): GJob| -> (u64, f64, bool) {
             let i0 = b * BLOCK;
             // incoming entries of each particle
             match inc {
@@ -974,15 +960,14 @@ impl<M: ContactModel> DemWorld<M> {
                 Some((inf, int)) => {
                     let s = i0..i0 + f.len();
                     let (inf, int) = (&inf[s.clone()], &int[s]);
-                    if simd {
-                        lanes::dispatch(
-                            #[inline(always)]
-                            |_| add_flat(f, inf) & add_flat(t, int),
-                        );
-                    } else {
-                        add_flat(f, inf);
-                        add_flat(t, int);
-                    }
+                    lanes::dispatch_if(
+                        simd,
+                        #[inline(always)]
+                        |_| {
+                            add_flat(f, inf);
+                            add_flat(t, int);
+                        },
+                    );
                 }
                 // summed without branches (non-touching entries hold zero force buffers)
                 None => {
@@ -1026,14 +1011,11 @@ impl<M: ContactModel> DemWorld<M> {
                 dt,
                 update,
             };
-            let (wc, wov) = if simd {
-                lanes::dispatch(
-                    #[inline(always)]
-                    |ln| wall_pass(model, &win, (ws, vb, wb, f, t), ln),
-                )
-            } else {
-                wall_pass(model, &win, (ws, vb, wb, f, t), None)
-            };
+            let (wc, wov) = lanes::dispatch_if(
+                simd,
+                #[inline(always)]
+                |ln| wall_pass(model, &win, (ws, vb, wb, f, t), ln),
+            );
             // torque, external force and gravity, then the second half kick of the block's
             // moving particles
             let i1 = i0 + f.len();
@@ -1045,28 +1027,25 @@ impl<M: ContactModel> DemWorld<M> {
                 cv: &coef.v[i0..i0 + na],
                 cw: &coef.w[i0..i0 + na],
             };
-            let ok = if simd {
-                lanes::dispatch(
-                    #[inline(always)]
-                    |_| finish_block(&blk, (f, t), (&mut vb[..na], &mut wb[..na])),
-                )
-            } else {
-                finish_block(&blk, (f, t), (&mut vb[..na], &mut wb[..na]))
-            };
-            (wc, wov, if ok { 0.0 } else { f64::NAN })
+            let ok = lanes::dispatch_if(
+                simd,
+                #[inline(always)]
+                |_| finish_block(&blk, (f, t), (&mut vb[..na], &mut wb[..na])),
+            );
+            (wc, wov, ok)
         };
-        let wres: Vec<(u64, f64, f64)> = match &self.pool {
+        let wres: Vec<(u64, f64, bool)> = match &self.pool {
             Some(pool) => pool.install(|| gjobs.into_par_iter().map(gather_block).collect()),
             None => gjobs.into_iter().map(gather_block).collect(),
         };
-        let mut acc = 0.0;
-        for (c, m, a) in wres {
+        let mut finite = true;
+        for (c, m, ok) in wres {
             stats.wall_contacts += c;
             stats.max_overlap_ratio = stats.max_overlap_ratio.max(m);
-            acc += a;
+            finite &= ok;
         }
         st.last = stats;
-        acc
+        finite
     }
 
     /// Kinetic, rotational and elastic energy and linear momentum of the moving particles.
@@ -1208,19 +1187,30 @@ struct PairInputs<'a> {
 }
 
 impl PairInputs<'_> {
+    /// x_i − (x_j − s) for image shift `code`; an unshifted image (most entries) without the
+    /// table lookup, as x − (y − 0) = x − y exactly.
+    #[inline(always)]
+    fn delta(&self, i: usize, j: usize, code: u8) -> V3 {
+        let xi = self.px[i];
+        let xj = self.px[j];
+        if code == ZERO_CODE {
+            [xi[0] - xj[0], xi[1] - xj[1], xi[2] - xj[2]]
+        } else {
+            let s = self.shifts[code as usize];
+            [
+                xi[0] - (xj[0] - s[0]),
+                xi[1] - (xj[1] - s[1]),
+                xi[2] - (xj[2] - s[2]),
+            ]
+        }
+    }
+
     /// Kinematics of list entry `k`, with R_i + R_j and 1/(2 min R).
     #[inline(always)]
     fn kin(&self, k: usize) -> (Kin, f64, f64) {
         let i = self.eis[k] as usize;
         let j = self.js[k] as usize;
-        let s = self.shifts[self.codes[k] as usize];
-        let xi = self.px[i];
-        let xj = self.px[j];
-        let del = [
-            xi[0] - (xj[0] - s[0]),
-            xi[1] - (xj[1] - s[1]),
-            xi[2] - (xj[2] - s[2]),
-        ];
+        let del = self.delta(i, j, self.codes[k]);
         let rsq = del[0] * del[0] + del[1] * del[1] + del[2] * del[2];
         let ri = self.prad[i];
         let rj = self.prad[j];
@@ -1532,19 +1522,16 @@ fn kick_coefficients(p: &Particles, dt: f64, g: V3) -> KickCoef {
     };
     for i in 0..n {
         let (m, r) = (p.mass[i], p.radius[i]);
-        let (dtfm, dtirotate) = if p.state[i] == State::Moving {
-            (dtf / m, dtfrotate / (r * r * m))
+        if p.state[i].is_moving() {
+            c.v.push([dtf / m; 3]);
+            c.w.push([dtfrotate / (r * r * m); 3]);
+            c.mg.push([m * g[0], m * g[1], m * g[2]]);
         } else {
-            (0.0, 0.0)
-        };
-        c.v.push([dtfm; 3]);
-        c.w.push([dtirotate; 3]);
-        c.mg.push(if p.state[i].is_moving() {
-            [m * g[0], m * g[1], m * g[2]]
-        } else {
+            c.v.push([0.0; 3]);
+            c.w.push([0.0; 3]);
             // F + (F_ext + −0) = F + F_ext for every F_ext, signed zeros included
-            [-0.0; 3]
-        });
+            c.mg.push([-0.0; 3]);
+        }
     }
     c
 }
@@ -1618,7 +1605,9 @@ fn finish_block(
         *f += fe + mg;
     }
     let na = v.len();
-    kick_flat(v, &f[..na], b.cv) & kick_flat(w, &t[..na], b.cw)
+    axpy_flat(v.as_flattened_mut(), b.cv, &f[..na]);
+    axpy_flat(w.as_flattened_mut(), b.cw, &t[..na]);
+    all_finite(v) & all_finite(w)
 }
 
 /// Per list entry the effective mass (LAMMPS: immobile partners have infinite mass, so m_eff is
@@ -1664,14 +1653,11 @@ fn kick_drift(
     dt: f64,
     simd: bool,
 ) -> f64 {
-    if simd {
-        lanes::dispatch(
-            #[inline(always)]
-            |_| kick_drift_flat(x, v, w, ft, c, x0, dt),
-        )
-    } else {
-        kick_drift_flat(x, v, w, ft, c, x0, dt)
-    }
+    lanes::dispatch_if(
+        simd,
+        #[inline(always)]
+        |_| kick_drift_flat(x, v, w, ft, c, x0, dt),
+    )
 }
 
 /// Particles per chunk of [`kick_drift_flat`]: the displacement pass re-reads the chunk's
@@ -1708,12 +1694,8 @@ fn kick_drift_flat(
             v.as_flattened_mut(),
             w.as_flattened_mut(),
         );
-        for ((v, &c), &f) in vf.iter_mut().zip(cv.as_flattened()).zip(f.as_flattened()) {
-            *v += c * f;
-        }
-        for ((w, &c), &t) in wf.iter_mut().zip(cw.as_flattened()).zip(t.as_flattened()) {
-            *w += c * t;
-        }
+        axpy_flat(vf, cv, f);
+        axpy_flat(wf, cw, t);
         for (x, &v) in xf.iter_mut().zip(vf.iter()) {
             *x += dt * v;
         }
@@ -1729,23 +1711,28 @@ fn kick_drift_flat(
     maxd
 }
 
-/// y += x over flat component arrays (returns `true`, for `&` chaining).
+/// y += x over flat component arrays.
 #[inline(always)]
-fn add_flat(y: &mut [V3], x: &[V3]) -> bool {
+fn add_flat(y: &mut [V3], x: &[V3]) {
     for (y, &x) in y.as_flattened_mut().iter_mut().zip(x.as_flattened()) {
         *y += x;
     }
-    true
 }
 
-/// y += c x over flat component arrays; whether every new y is finite.
+/// y += c x, element by element over flat component arrays (`y` already flattened).
 #[inline(always)]
-fn kick_flat(y: &mut [V3], x: &[V3], c: &[V3]) -> bool {
-    let yf = y.as_flattened_mut();
-    for ((y, &c), &x) in yf.iter_mut().zip(c.as_flattened()).zip(x.as_flattened()) {
+fn axpy_flat(y: &mut [f64], c: &[V3], x: &[V3]) {
+    for ((y, &c), &x) in y.iter_mut().zip(c.as_flattened()).zip(x.as_flattened()) {
         *y += c * x;
     }
-    yf.iter().fold(true, |ok, y| ok & y.is_finite())
+}
+
+/// Whether every component is finite (a fold the compiler vectorises).
+#[inline(always)]
+fn all_finite(v: &[V3]) -> bool {
+    v.as_flattened()
+        .iter()
+        .fold(true, |ok, x| ok & x.is_finite())
 }
 
 /// Elastic energy of a contact, for conservation checks.
@@ -1991,11 +1978,7 @@ mod tests {
             };
             let (f, t) = (&mut got.f, &mut got.torque);
             let (v, w) = (&mut got.v[..na], &mut got.omega[..na]);
-            let ok = if simd {
-                lanes::dispatch(|_| finish_block(&blk, (f, t), (v, w)))
-            } else {
-                finish_block(&blk, (f, t), (v, w))
-            };
+            let ok = lanes::dispatch_if(simd, |_| finish_block(&blk, (f, t), (v, w)));
             assert!(ok);
             for (a, b) in [
                 (&got.f, &want.f),

@@ -319,6 +319,28 @@ impl SplitOp {
     }
 }
 
+/// One cell of the forward (Thomas elimination) sweep on `N` interleaved fields.
+#[inline(always)]
+fn fwd<const N: usize>(en: &Entry, buf: &mut [[f64; N]], carry: &mut [f64; N]) {
+    let row = &mut buf[en.cell as usize];
+    for f in 0..N {
+        let g = en.a * row[f] + en.b * carry[f];
+        row[f] = g;
+        carry[f] = g;
+    }
+}
+
+/// One cell of the backward (substitution) sweep on `N` interleaved fields.
+#[inline(always)]
+fn bwd<const N: usize>(en: &Entry, buf: &mut [[f64; N]], carry: &mut [f64; N]) {
+    let row = &mut buf[en.cell as usize];
+    for f in 0..N {
+        let v = row[f] + en.e * carry[f];
+        row[f] = v;
+        carry[f] = v;
+    }
+}
+
 impl AxisOp {
     /// [`AxisOp::solve`] on `N` interleaved fields: rows are `[f64; N]`, the same arithmetic per field.
     #[inline]
@@ -326,21 +348,11 @@ impl AxisOp {
         let ch = &self.entries[seg.start as usize..seg.end as usize];
         let mut carry = [0.0; N];
         for en in ch {
-            let row = &mut buf[en.cell as usize];
-            for f in 0..N {
-                let g = en.a * row[f] + en.b * carry[f];
-                row[f] = g;
-                carry[f] = g;
-            }
+            fwd(en, buf, &mut carry);
         }
         let mut carry = [0.0; N];
         for en in ch.iter().rev() {
-            let row = &mut buf[en.cell as usize];
-            for f in 0..N {
-                let v = row[f] + en.e * carry[f];
-                row[f] = v;
-                carry[f] = v;
-            }
+            bwd(en, buf, &mut carry);
         }
         self.head_fixed(seg, buf);
     }
@@ -352,24 +364,6 @@ impl AxisOp {
         let ca = &self.entries[sa.start as usize..sa.end as usize];
         let cb = &self.entries[sb.start as usize..sb.end as usize];
         let m = ca.len().min(cb.len());
-        #[inline(always)]
-        fn fwd<const N: usize>(en: &Entry, buf: &mut [[f64; N]], carry: &mut [f64; N]) {
-            let row = &mut buf[en.cell as usize];
-            for f in 0..N {
-                let g = en.a * row[f] + en.b * carry[f];
-                row[f] = g;
-                carry[f] = g;
-            }
-        }
-        #[inline(always)]
-        fn bwd<const N: usize>(en: &Entry, buf: &mut [[f64; N]], carry: &mut [f64; N]) {
-            let row = &mut buf[en.cell as usize];
-            for f in 0..N {
-                let v = row[f] + en.e * carry[f];
-                row[f] = v;
-                carry[f] = v;
-            }
-        }
         let (mut pa, mut pb) = ([0.0; N], [0.0; N]);
         for (ea, eb) in ca[..m].iter().zip(&cb[..m]) {
             fwd(ea, buf, &mut pa);

@@ -39,6 +39,16 @@ pub fn dispatch<R>(f: impl FnOnce(Option<Lanes>) -> R) -> R {
     f(None)
 }
 
+/// [`dispatch`] when `on`, else `f(None)` (the one-contact code, compiled as usual).
+#[inline(always)]
+pub fn dispatch_if<R>(on: bool, f: impl FnOnce(Option<Lanes>) -> R) -> R {
+    if on {
+        dispatch(f)
+    } else {
+        f(None)
+    }
+}
+
 #[cfg(not(target_arch = "x86_64"))]
 impl Lanes {
     /// No token exists off x86-64.
