@@ -6,6 +6,14 @@
 //! a contact opens, as LAMMPS's `fix neigh/history` does.
 
 use jamflow_core::vec3::V3;
+
+/// Default Verlet skin in units of the smallest particle diameter, for a case without
+/// `contact.skin` (and the anchor systems of `jamflow bench dem`). 0.05 since the cell-pair build:
+/// against 0.1 the dense `cases/dem_bed.toml` runs ≈ 14 % faster and the φ = 0.6 anchor gas ≈ 7 %
+/// (12 % fewer instructions), the φ = 0.3 gas within the noise (1.5 % fewer instructions), with
+/// fewer list entries (φ = 0.6: 967 → 856 B per particle); docs/performance.md. A particle must
+/// not cross the skin in one step: at 0.05 d and 1 mm grains with Δt = 2 µs, 25 m/s.
+pub const DEFAULT_SKIN_OVER_DMIN: f64 = 0.05;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 

@@ -830,10 +830,10 @@ pub fn bench_system(
     let t0 = timestep::hooke_t0(model.kn, &inp);
     timestep::check_dt(params.dt, t0, 18, model.gamma_n).map_err(|e| e.to_string())?;
     params.sort_every = 20;
-    // jamflow's default Verlet skin (0.1 d, as for a case without `contact.skin`); the LAMMPS
+    // jamflow's default Verlet skin (0.05 d, as for a case without `contact.skin`); the LAMMPS
     // anchor input uses 0.2 mm. The skin changes the cost, not the physics.
     let dmin = 2.0 * p.radius.iter().cloned().fold(f64::INFINITY, f64::min);
-    params.skin = 0.1 * dmin;
+    params.skin = crate::neighbor::DEFAULT_SKIN_OVER_DMIN * dmin;
     let mut w = DemWorld::new(params, HookeHistory::paper_table1(), p, threads);
     w.setup().map_err(|e| e.to_string())?;
     w.run(warm).map_err(|e| e.to_string())?;

@@ -158,7 +158,7 @@ pub struct ContactSection {
     /// initial particle speed (at least 0.1 m/s).
     #[serde(default)]
     pub impact_speed: Option<f64>,
-    /// Verlet skin (m); default 0.1 × the smallest diameter (orifice trials: 0.2 × the grain
+    /// Verlet skin (m); default 0.05 × the smallest diameter (orifice trials: 0.2 × the grain
     /// diameter, see `jamflow_coupling::orifice::ORIFICE_SKIN_OVER_D`).
     #[serde(default)]
     pub skin: Option<f64>,

@@ -295,7 +295,9 @@ pub fn build(case: &Case, file: &str, case_dir: &Path) -> Result<Built, CaseErro
 
     let dmin = p.radius.iter().cloned().fold(f64::INFINITY, f64::min) * 2.0;
     let rmax = p.radius.iter().cloned().fold(0.0, f64::max);
-    let skin = ct.skin.unwrap_or(0.1 * dmin);
+    let skin = ct
+        .skin
+        .unwrap_or(jamflow_dem::neighbor::DEFAULT_SKIN_OVER_DMIN * dmin);
     let bx = BoxDims {
         lo: d.lo,
         hi: d.hi,
