@@ -86,10 +86,11 @@ pub struct DemState {
     pub pair_force: Vec<[f64; 6]>,
     /// 1 where the entry was touching at the last evaluation (its `pair_force` is valid).
     pub touch: Vec<u8>,
-    /// Per list entry: the effective mass and 1/(2 min(R_i, R_j)) (derived from the list and the
-    /// particles at each build, so the contact loop divides only where the law does).
+    /// Per list entry: the effective mass, 1/(2 min(R_i, R_j)) and R_i + R_j (derived from the
+    /// list and the particles at each build, so the contact loop divides only where the law does
+    /// and the distance test reads its contact distance in list order).
     #[serde(skip)]
-    pub pair_aux: Vec<[f64; 2]>,
+    pub pair_aux: Vec<[f64; 3]>,
     pub step: u64,
     /// Time at step 0 (s); t = t0 + step·Δt.
     pub t0: f64,
@@ -816,7 +817,7 @@ impl<M: ContactModel> DemWorld<M> {
         let (px, pv, pw): (&[V3], &[V3], &[V3]) = (&st.p.x, &st.p.v, &st.p.omega);
         let prad: &[f64] = &st.p.radius;
         let offs: &[u32] = &nl.offs;
-        let paux: &[[f64; 2]] = &st.pair_aux;
+        let paux: &[[f64; 3]] = &st.pair_aux;
         let eis: &[u32] = &nl.i;
         let js: &[u32] = &nl.j;
         let codes: &[u8] = &nl.code;
@@ -847,10 +848,11 @@ impl<M: ContactModel> DemWorld<M> {
             if list.len() < e1 - e0 {
                 list.resize(e1 - e0, 0);
             }
-            for (kk, (((&ii, &jj), &code), tk)) in eis[e0..e1]
+            for (kk, ((((&ii, &jj), &code), aux), tk)) in eis[e0..e1]
                 .iter()
                 .zip(js[e0..e1].iter())
                 .zip(codes[e0..e1].iter())
+                .zip(paux[e0..e1].iter())
                 .zip(touch.iter_mut())
                 .enumerate()
             {
@@ -858,7 +860,8 @@ impl<M: ContactModel> DemWorld<M> {
                 let j = jj as usize;
                 let [d0, d1, d2] = pin.delta(i, j, code);
                 let rsq = d0 * d0 + d1 * d1 + d2 * d2;
-                let radsum = prad[i] + prad[j];
+                // R_i + R_j of the build (`pair_aux`), the same sum as prad[i] + prad[j]
+                let radsum = aux[2];
                 let t = rsq < radsum * radsum;
                 if *tk != 0 && !t {
                     // contact opened: history is lost (LAMMPS)
@@ -1177,7 +1180,7 @@ struct PairInputs<'a> {
     pv: &'a [V3],
     pw: &'a [V3],
     prad: &'a [f64],
-    paux: &'a [[f64; 2]],
+    paux: &'a [[f64; 3]],
     eis: &'a [u32],
     js: &'a [u32],
     codes: &'a [u8],
@@ -1214,7 +1217,7 @@ impl PairInputs<'_> {
         let rsq = del[0] * del[0] + del[1] * del[1] + del[2] * del[2];
         let ri = self.prad[i];
         let rj = self.prad[j];
-        let [meff, inv_2rmin] = self.paux[k];
+        let [meff, inv_2rmin, _] = self.paux[k];
         let vi = self.pv[i];
         let vj = self.pv[j];
         let kin = Kin {
@@ -1613,7 +1616,7 @@ fn finish_block(
 /// Per list entry the effective mass (LAMMPS: immobile partners have infinite mass, so m_eff is
 /// the moving particle's mass; otherwise m_i m_j / (m_i + m_j)) and the reciprocal of the smaller
 /// diameter, for the overlap ratio.
-fn pair_aux(p: &Particles, nl: &NeighborList) -> Vec<[f64; 2]> {
+fn pair_aux(p: &Particles, nl: &NeighborList) -> Vec<[f64; 3]> {
     nl.i.iter()
         .zip(&nl.j)
         .map(|(&i, &j)| {
@@ -1626,7 +1629,11 @@ fn pair_aux(p: &Particles, nl: &NeighborList) -> Vec<[f64; 2]> {
             } else {
                 mi * mj / (mi + mj)
             };
-            [meff, 1.0 / (2.0 * p.radius[i].min(p.radius[j]))]
+            [
+                meff,
+                1.0 / (2.0 * p.radius[i].min(p.radius[j])),
+                p.radius[i] + p.radius[j],
+            ]
         })
         .collect()
 }
@@ -1813,7 +1820,7 @@ impl DemState {
             + self.wall_shear.capacity() * v3
             + self.x_ref.capacity() * v3
             + self.pair_force.capacity() * 48
-            + self.pair_aux.capacity() * 16
+            + self.pair_aux.capacity() * 24
             + self.touch.capacity()
             + self.wall_pairs.capacity() * 8
             + self.wall_block_offs.capacity() * 4
