@@ -6,6 +6,8 @@
 //! a contact opens, as LAMMPS's `fix neigh/history` does.
 
 use jamflow_core::vec3::V3;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
 
 /// Default Verlet skin in units of the smallest particle diameter, for a case without
 /// `contact.skin` (and the anchor systems of `jamflow bench dem`). 0.05 since the cell-pair build:
@@ -14,8 +16,6 @@ use jamflow_core::vec3::V3;
 /// fewer list entries (φ = 0.6: 967 → 856 B per particle); docs/performance.md. A particle must
 /// not cross the skin in one step: at 0.05 d and 1 mm grains with Δt = 2 µs, 25 m/s.
 pub const DEFAULT_SKIN_OVER_DMIN: f64 = 0.05;
-use rayon::prelude::*;
-use serde::{Deserialize, Serialize};
 
 /// Periodic box description used by the search.
 #[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq)]
@@ -251,16 +251,15 @@ struct Found {
 /// is exact and rounding symmetric). Only a pair that passes is redone in the order of the
 /// list's row (del = x_i − x_j, i the smaller particle index) for its image code. `PER`: the
 /// periodic axes as bits (one compiled search per pattern, no per-axis test in the loop).
-struct PairTest<'a, const PER: u8> {
+struct PairTest<const PER: u8> {
     l: V3,
     half: V3,
     skin: f64,
     no_immobile_wrap: [bool; 3],
     no_wrap: [bool; 3],
-    bx: &'a BoxDims,
 }
 
-impl<const PER: u8> PairTest<'_, PER> {
+impl<const PER: u8> PairTest<PER> {
     /// Slot `k` of `bk` against slots `ms` of `bm`; `IMM`: the `bm` particles are immobile (for
     /// the no-wrap rule).
     #[inline(always)]
@@ -309,7 +308,7 @@ impl<const PER: u8> PairTest<'_, PER> {
         let mut s = [0i32; 3];
         for ax in 0..3 {
             let del = pi[ax] - pj[ax];
-            if self.bx.periodic[ax] {
+            if PER & (1 << ax) != 0 {
                 if del > self.half[ax] {
                     s[ax] = -1;
                 } else if del < -self.half[ax] {
@@ -361,7 +360,9 @@ impl Search<'_> {
             }
             let (cz, cy, cx) = (c % nz, (c / nz) % ny, c / (ny * nz));
             let ccol = cx * ny + cy;
-            let (mut own_end, mut has_own) = (0u32, false);
+            // end of the run of moving slots that starts at this cell (its later slots and the
+            // adjacent cells above it along z)
+            let mut own_end: Option<u32> = None;
             mm.clear();
             mi.clear();
             for &x2 in &self.adj[0][cx] {
@@ -385,8 +386,7 @@ impl Search<'_> {
                         for &(lo, hi) in &self.zfwd[cz] {
                             let r = mov.slots(base + lo, base + hi);
                             if lo == cz {
-                                // the run from this cell: each particle takes the later slots
-                                (own_end, has_own) = (r.1, true);
+                                own_end = Some(r.1);
                             } else if r.0 < r.1 {
                                 mm.push(r);
                             }
@@ -395,8 +395,8 @@ impl Search<'_> {
                 }
             }
             for k in ks..ke {
-                if has_own {
-                    pt.test::<false>((mov, k), (mov, k + 1..own_end as usize), &mut out);
+                if let Some(e) = own_end {
+                    pt.test::<false>((mov, k), (mov, k + 1..e as usize), &mut out);
                 }
                 for &(a, b) in &mm {
                     pt.test::<false>((mov, k), (mov, a as usize..b as usize), &mut out);
@@ -419,7 +419,6 @@ fn find_pairs<const PER: u8>(inp: &BuildInput, sr: &Search) -> Vec<Vec<Found>> {
         skin: inp.skin,
         no_immobile_wrap: inp.no_immobile_wrap,
         no_wrap: inp.no_wrap,
-        bx: inp.bx,
     };
     const BLOCK: usize = 256;
     let ncell = sr.nc[0] * sr.nc[1] * sr.nc[2];

@@ -1217,7 +1217,7 @@ impl PairInputs<'_> {
         let rsq = del[0] * del[0] + del[1] * del[1] + del[2] * del[2];
         let ri = self.prad[i];
         let rj = self.prad[j];
-        let [meff, inv_2rmin, _] = self.paux[k];
+        let [meff, inv_2rmin, radsum] = self.paux[k];
         let vi = self.pv[i];
         let vj = self.pv[j];
         let kin = Kin {
@@ -1230,7 +1230,7 @@ impl PairInputs<'_> {
             wj: self.pw[j],
             meff,
         };
-        (kin, ri + rj, inv_2rmin)
+        (kin, radsum, inv_2rmin)
     }
 }
 
@@ -1310,7 +1310,7 @@ impl PairInputs<'_> {
         };
         (
             k4,
-            (ri + rj).get(),
+            [aux[0][2], aux[1][2], aux[2][2], aux[3][2]],
             [aux[0][1], aux[1][1], aux[2][1], aux[3][1]],
         )
     }
@@ -1614,8 +1614,9 @@ fn finish_block(
 }
 
 /// Per list entry the effective mass (LAMMPS: immobile partners have infinite mass, so m_eff is
-/// the moving particle's mass; otherwise m_i m_j / (m_i + m_j)) and the reciprocal of the smaller
-/// diameter, for the overlap ratio.
+/// the moving particle's mass; otherwise m_i m_j / (m_i + m_j)), the reciprocal of the smaller
+/// diameter, for the overlap ratio, and R_i + R_j, the contact distance of the distance test and
+/// the kinematics.
 fn pair_aux(p: &Particles, nl: &NeighborList) -> Vec<[f64; 3]> {
     nl.i.iter()
         .zip(&nl.j)
