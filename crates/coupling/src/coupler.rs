@@ -726,8 +726,11 @@ impl<M: ContactModel> CoupledSystem<M> {
         {
             let [mx, my, mz] = &mut self.phis_us;
             let [sx, sy, sz] = &mut self.source;
-            self.cg
-                .smooth_many(&mut [&mut self.phi_s, mx, my, mz, sx, sy, sz]);
+            smooth_on(
+                &self.dem,
+                &self.cg,
+                &mut [&mut self.phi_s, mx, my, mz, sx, sy, sz],
+            );
         }
         self.pending_impulse = impulse;
         let cap = self.cfg.phi_s_cap;
@@ -759,4 +762,21 @@ impl<M: ContactModel> CoupledSystem<M> {
             self.split.capped_steps += 1;
         }
     }
+}
+
+/// Smooths `fields` (the step-4 set of seven: φ_s, φ_s U_s, S), split into two groups that run
+/// side by side when the DEM has more than one thread (between DEM sub-steps its threads are
+/// otherwise idle). The fields are independent and each is smoothed with the same arithmetic
+/// whatever group it is in (`smooth_many_equals_smoothing_each_field`), so the result does not
+/// depend on the thread count. Measured on the orifice grid, two threads: seven fields
+/// 540 µs as one group, 325 µs as groups of four and three; three fields (Ũ_f) 250 µs as one
+/// group and 270–280 µs split (one group of three is as fast as a group of two), so sets of
+/// fewer than five fields stay whole.
+fn smooth_on<M: ContactModel>(dem: &DemWorld<M>, cg: &CoarseGrid, fields: &mut [&mut [f64]]) {
+    if dem.threads() < 2 || fields.len() < 5 {
+        cg.smooth_many(fields);
+        return;
+    }
+    let (a, b) = fields.split_at_mut(fields.len().div_ceil(2));
+    dem.join(|| cg.smooth_many(a), || cg.smooth_many(b));
 }

@@ -253,6 +253,20 @@ impl<M: ContactModel> DemWorld<M> {
         self.pool.as_ref().map_or(1, |p| p.current_num_threads())
     }
 
+    /// Runs `a` and `b` on the world's thread pool, possibly at the same time, when it has more
+    /// than one thread; one after the other on the calling thread otherwise. For work beside the
+    /// DEM (the coupling's smoothing) that should use the threads the case asked for, no more.
+    pub fn join<RA: Send, RB: Send>(
+        &self,
+        a: impl FnOnce() -> RA + Send,
+        b: impl FnOnce() -> RB + Send,
+    ) -> (RA, RB) {
+        match &self.pool {
+            Some(pool) => pool.join(a, b),
+            None => (a(), b()),
+        }
+    }
+
     pub fn time(&self) -> f64 {
         self.state.t0 + self.state.step as f64 * self.params.dt
     }
