@@ -839,6 +839,46 @@ fn smoothing_cost_on_the_orifice_grid() {
         "TIMING Split, the coupler's calls of one coupling step (3 + 7 fields): {:.0} µs",
         best * 1e6
     );
+    // the coupler's 7-field set on a two-thread pool (runs with two or more DEM threads): as
+    // one group, and as groups of four and three side by side (the coupler's split); the same
+    // for the 3-field set split 2 + 1, which the coupler does not do
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(2)
+        .build()
+        .expect("pool");
+    for (name, set, at) in [("7 fields", &base[3..], 4), ("3 fields", &base[..3], 2)] {
+        let mut fields = set.to_vec();
+        let (mut whole, mut split) = (f64::INFINITY, f64::INFINITY);
+        pool.install(|| {
+            for _ in 0..5 {
+                for two in [false, true] {
+                    let t = Instant::now();
+                    for _ in 0..20 {
+                        fields.clone_from_slice(set);
+                        let mut r: Vec<&mut [f64]> =
+                            fields.iter_mut().map(|v| v.as_mut_slice()).collect();
+                        if two {
+                            let (a, b) = r.split_at_mut(at);
+                            rayon::join(|| cg.smooth_many(a), || cg.smooth_many(b));
+                        } else {
+                            cg.smooth_many(&mut r);
+                        }
+                    }
+                    let e = t.elapsed().as_secs_f64() / 20.0;
+                    if two {
+                        split = split.min(e);
+                    } else {
+                        whole = whole.min(e);
+                    }
+                }
+            }
+        });
+        println!(
+            "TIMING Split, {name} on two threads: one group {:.0} µs, two groups side by side {:.0} µs",
+            whole * 1e6,
+            split * 1e6
+        );
+    }
 }
 
 #[test]
