@@ -1686,10 +1686,11 @@ fn kick_drift(
 /// positions from L1.
 const KICK_CHUNK: usize = 64;
 
-/// [`kick_drift`] over flat component arrays, chunk by chunk: v += c_v F, ω += c_ω T, x += Δt v
-/// as loops of independent element operations (vectorised where compiled with AVX2), then the
-/// squared displacements, summed per particle as ((dx² + dy²) + dz²). Every element sees the
-/// operations of the per-particle code in the same order: bitwise the same state.
+/// [`kick_drift`] over flat component arrays, chunk by chunk: ω += c_ω T, then v += c_v F,
+/// x += Δt v and the squared displacement of each element in one loop (vectorised where compiled
+/// with AVX2; one pass over v and x instead of three), then the squared displacements summed per
+/// particle as ((dx² + dy²) + dz²). Every element sees the operations of the per-particle code in
+/// the same order: bitwise the same state.
 #[inline(always)]
 fn kick_drift_flat(
     x: &mut [V3],
@@ -1716,14 +1717,21 @@ fn kick_drift_flat(
             v.as_flattened_mut(),
             w.as_flattened_mut(),
         );
-        axpy_flat(vf, cv, f);
         axpy_flat(wf, cw, t);
-        for (x, &v) in xf.iter_mut().zip(vf.iter()) {
-            *x += dt * v;
-        }
+        // v += c_v F, x += Δt v and the squared displacement, element by element in one loop
         let sq = &mut sq[..xf.len()];
-        for ((s, &x), &x0) in sq.iter_mut().zip(xf.iter()).zip(x0.as_flattened()) {
-            let d = x - x0;
+        let (cvf, ff, x0f) = (cv.as_flattened(), f.as_flattened(), x0.as_flattened());
+        for (((((s, x), v), &c), &f), &x0) in sq
+            .iter_mut()
+            .zip(xf.iter_mut())
+            .zip(vf.iter_mut())
+            .zip(cvf)
+            .zip(ff)
+            .zip(x0f)
+        {
+            *v += c * f;
+            *x += dt * *v;
+            let d = *x - x0;
             *s = d * d;
         }
         for s in sq.chunks_exact(3) {
