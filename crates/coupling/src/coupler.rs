@@ -614,7 +614,7 @@ impl<M: ContactModel> CoupledSystem<M> {
         }
         if smooth {
             let [ux, uy, uz] = &mut self.uf;
-            self.cg.smooth_many(&mut [ux, uy, uz]);
+            smooth_on(&self.dem, &self.cg, &mut [ux, uy, uz]);
             for uf in self.uf.iter_mut() {
                 for (v, pf) in uf.iter_mut().zip(phi_f) {
                     *v /= pf;
@@ -764,9 +764,9 @@ impl<M: ContactModel> CoupledSystem<M> {
     }
 }
 
-/// Smooths `fields` (the step-4 set of seven: φ_s, φ_s U_s, S), split into two groups that run
-/// side by side when the DEM has more than one thread (between DEM sub-steps its threads are
-/// otherwise idle). The fields are independent and each is smoothed with the same arithmetic
+/// Smooths `fields` — the coupler's two sets, Ũ_f (3 fields) and step 4's φ_s, φ_s U_s, S (7) —
+/// a set of five or more split into two groups that run side by side when the DEM has more than
+/// one thread (between DEM sub-steps its threads are otherwise idle). The fields are independent and each is smoothed with the same arithmetic
 /// whatever group it is in (`smooth_many_equals_smoothing_each_field`), so the result does not
 /// depend on the thread count. Measured on the orifice grid, two threads: seven fields
 /// 540 µs as one group, 325 µs as groups of four and three; three fields (Ũ_f) 250 µs as one
