@@ -4,7 +4,7 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use jamflow_core::Check;
-use jamflow_fluid::cases::{self, orifice_dp, v11_expected_dp};
+use jamflow_fluid::cases::{self, orifice_dp, v11_expected_dp, v11_fully_developed_dp};
 use jamflow_fluid::{
     profile, Bc, Boundaries, Convection, FluidConfig, FluidSolver, GridConfig, InletConfig,
     InletProfile, Numerics, Physics,
@@ -189,8 +189,19 @@ pub fn validate(quick: bool) -> anyhow::Result<Vec<Check>> {
             out.extend(guard(id, || {
                 let r = orifice_dp(1, ub, shape, Convection::LimitedLinear, 3.0)?;
                 let (e, vo, re) = v11_expected_dp(ub, shape);
+                // below Re_o = 2300 the expectation uses the developing (entrance-region) laminar
+                // friction; the fully developed one, the letter of V11, is reported beside it
+                let friction = if re < 2300.0 {
+                    let fd = v11_fully_developed_dp(ub, shape);
+                    format!(
+                        "laminar pipe friction of the developing entrance region (Shah 1978); with the fully developed f = fRe/Re of V11's letter the expectation is {fd:.1} Pa ({:+.0} %)",
+                        100.0 * (r.dp_mean / fd - 1.0)
+                    )
+                } else {
+                    "Blasius pipe friction".to_string()
+                };
                 Ok(vec![Check::numeric(id, &format!("dP from x = 45 mm to the outlet (Pa), paper grid, {name} pipe, U_b = {ub} m/s"), e, r.dp_mean, 0.4 * e).with_note(format!(
-                    "V_o = {vo:.3} m/s, Re_o = {re:.0}; time average over the 2nd half of 3 pipe transits ({} steps, dt = {:.2e} s), std {:.1} Pa; limitedLinear (TVD) convection",
+                    "V_o = {vo:.3} m/s, Re_o = {re:.0}; time average over the 2nd half of 3 pipe transits ({} steps, dt = {:.2e} s), std {:.1} Pa; limitedLinear (TVD) convection; {friction}",
                     r.steps, r.dt, r.dp_std
                 ))])
             }));

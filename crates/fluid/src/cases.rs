@@ -313,28 +313,89 @@ pub fn orifice_dp(
     })
 }
 
-/// V11 expectation for ΔP(45 mm → outlet): contraction ½ρV²(1 − σ² + K_c), K_c = 0.5(1 − σ), plus pipe
-/// friction over 22 mm (laminar f = fRe/Re below Re 2300, Blasius above). Returns (ΔP, V_o, Re_o).
+/// V11 expectation for ΔP(45 mm → outlet): contraction ½ρV²(1 − σ² + K_c), K_c = 0.5(1 − σ), plus the
+/// friction of the 22 mm pipe. Returns (ΔP, V_o, Re_o).
+///
+/// Friction: Blasius above Re_o = 2300; below it the flow is laminar and **developing** — the 22 mm
+/// pipe is 9 D_o long while the laminar entrance length is ≈ 0.06 Re D_o (≈ 80 D_o at U_b = 0.05) —
+/// so the apparent friction of the hydrodynamic entrance region is used
+/// ([`laminar_apparent_fanning`], Shah 1978), which includes V11's "K(∞) ≈ 1.2–1.3 extra for laminar
+/// development (Hagenbach)" for the part of the development that fits in the pipe. Deviation from
+/// the letter of V11, which quotes the fully developed f = 64/Re there: that value
+/// ([`v11_fully_developed_dp`]) is printed next to this one by `validate cfd`.
 pub fn v11_expected_dp(ub: f64, shape: PipeShape) -> (f64, f64, f64) {
+    v11_dp(ub, shape, true)
+}
+
+/// The V11 formula with the fully developed laminar friction f = fRe/Re below Re_o = 2300 (the
+/// letter of V11; see [`v11_expected_dp`]).
+pub fn v11_fully_developed_dp(ub: f64, shape: PipeShape) -> f64 {
+    v11_dp(ub, shape, false).0
+}
+
+fn v11_dp(ub: f64, shape: PipeShape, developing: bool) -> (f64, f64, f64) {
     let rho = 1000.0;
     let nu = 1e-6;
     let a_duct = 0.0072f64.powi(2);
-    let (a_pipe, f_re) = match shape {
-        PipeShape::Circle => (std::f64::consts::PI * 0.0012f64.powi(2), 64.0),
-        PipeShape::Square => (0.0024f64.powi(2), 56.91),
+    let a_pipe = match shape {
+        PipeShape::Circle => std::f64::consts::PI * 0.0012f64.powi(2),
+        PipeShape::Square => 0.0024f64.powi(2),
     };
     let sigma = a_pipe / a_duct;
     let vo = ub / sigma;
     let d = 0.0024;
+    let len = 0.022;
     let re = vo * d / nu;
     let q = 0.5 * rho * vo * vo;
     let kc = 0.5 * (1.0 - sigma);
-    let f = if re < 2300.0 {
-        f_re / re
-    } else {
+    // Darcy friction factor (4 × Fanning) over the pipe length
+    let f = if re >= 2300.0 {
         0.316 * re.powf(-0.25)
+    } else if developing {
+        4.0 * laminar_apparent_fanning(len / (d * re), shape) / re
+    } else {
+        4.0 * EntryConstants::of(shape).f_re / re
     };
-    (q * (1.0 - sigma * sigma + kc) + f * 0.022 / d * q, vo, re)
+    (q * (1.0 - sigma * sigma + kc) + f * len / d * q, vo, re)
+}
+
+/// Constants of Shah's entrance-region correlation (Shah 1978; Shah & London 1978): fully developed
+/// Fanning f·Re, Hagenbach factor K(∞), and C.
+struct EntryConstants {
+    f_re: f64,
+    k_inf: f64,
+    c: f64,
+}
+
+impl EntryConstants {
+    fn of(shape: PipeShape) -> Self {
+        match shape {
+            // circular tube
+            PipeShape::Circle => EntryConstants {
+                f_re: 16.0,
+                k_inf: 1.25,
+                c: 0.00021,
+            },
+            // square duct (rectangular, aspect ratio 1); f·Re = 14.227 is 56.91/4 of V10
+            PipeShape::Square => EntryConstants {
+                f_re: 14.227,
+                k_inf: 1.43,
+                c: 0.00029,
+            },
+        }
+    }
+}
+
+/// Apparent Fanning friction × Re of laminar flow developing from a uniform inlet over a length
+/// L, as a function of x⁺ = L/(D_h Re) (R. K. Shah, "A correlation for laminar hydrodynamic entry
+/// length solutions for circular and noncircular ducts", J. Fluids Eng. 100 (1978) 177–179; ±2.4 %):
+/// f_app Re = 3.44/√x⁺ + [K(∞)/(4x⁺) + f Re − 3.44/√x⁺] / (1 + C/x⁺²). It tends to the
+/// fully developed f Re plus the Hagenbach term K(∞)/(4x⁺) for long ducts, so that
+/// Δp = 4 f_app (L/D_h) ½ρu² = fully developed friction + K(∞) ½ρu².
+pub fn laminar_apparent_fanning(x_plus: f64, shape: PipeShape) -> f64 {
+    let k = EntryConstants::of(shape);
+    let s = 3.44 / x_plus.sqrt();
+    s + (k.k_inf / (4.0 * x_plus) + k.f_re - s) / (1.0 + k.c / (x_plus * x_plus))
 }
 
 /// V13 results: (imposed mean / U_b − 1, u_max/u_mean at 40 mm, at 45 mm) for the exact profile,
@@ -570,4 +631,48 @@ pub fn mms_vans(n: usize) -> Result<f64, FluidError> {
         }
     }
     Ok((se / cnt as f64).sqrt())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn shah_entrance_friction_tends_to_fully_developed_plus_hagenbach_and_matches_hand_values() {
+        for (shape, f_re, k_inf) in [
+            (PipeShape::Circle, 16.0, 1.25),
+            (PipeShape::Square, 14.227, 1.43),
+        ] {
+            // long duct: f_app Re → f Re + K(∞)/(4x⁺)
+            let x = 10.0;
+            let f = laminar_apparent_fanning(x, shape);
+            assert!(
+                (f - (f_re + k_inf / (4.0 * x))).abs() < 2e-3 * f_re,
+                "{shape:?}: {f}"
+            );
+            // very short duct: the boundary-layer limit 3.44/√x⁺ dominates
+            let x = 1e-6;
+            let f = laminar_apparent_fanning(x, shape);
+            assert!((f * x.sqrt() / 3.44 - 1.0).abs() < 0.02, "{shape:?}: {f}");
+        }
+        // circle at U_b = 0.05: Re_o = 1375.1, x⁺ = 22/(2.4 Re_o) = 6.666e-3, by hand
+        // 3.44/√x⁺ = 42.13, [1.25/(4x⁺) + 16 − 42.13]/(1 + 0.00021/x⁺²) = 20.75/5.726 = 3.62
+        let (dp, vo, re) = v11_expected_dp(0.05, PipeShape::Circle);
+        assert!(
+            (re - 1375.1).abs() < 0.5 && (vo - 0.5730).abs() < 1e-3,
+            "{vo} {re}"
+        );
+        let f = laminar_apparent_fanning(0.022 / (0.0024 * re), PipeShape::Circle);
+        assert!((f - 45.75).abs() < 0.05, "{f}");
+        // ΔP = ½ρV²(1 − σ² + K_c) + 4 f_app/Re (L/D) ½ρV² = 237.8 + 200.3 Pa; the fully developed
+        // laminar friction gives 237.8 + 70.0 Pa (V11's 240 + 70)
+        assert!((dp - 438.1).abs() < 0.5, "{dp}");
+        let fd = v11_fully_developed_dp(0.05, PipeShape::Circle);
+        assert!((fd - 307.8).abs() < 0.5, "{fd}");
+        // above Re_o = 2300 both are the same (Blasius)
+        assert_eq!(
+            v11_expected_dp(0.2, PipeShape::Circle).0,
+            v11_fully_developed_dp(0.2, PipeShape::Circle)
+        );
+    }
 }
