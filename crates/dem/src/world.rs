@@ -14,6 +14,8 @@
 use jamflow_core::vec3::V3;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::Mutex;
 
 use crate::contact::{lane_of, lanes, lanes3, ContactForce, ContactModel, Kin, Kin4, Lanes};
 use crate::neighbor::{self, BoxDims, BuildInput, NeighborList, ZERO_CODE};
@@ -168,10 +170,11 @@ pub struct DemWorld<M: ContactModel> {
     pool: Option<std::sync::Arc<rayon::ThreadPool>>,
     /// Per-block scratch lists of touching entries (kept between steps to avoid allocation).
     scratch: Vec<Vec<u32>>,
-    /// One thread only: the j-side force and `tor` sums of every particle, accumulated by the
-    /// pair pass itself in list order (the order in which pass 2 would gather them), so that pass
-    /// 2 adds one record per particle instead of reading every incoming entry's buffer: the
-    /// force sums and the `tor` sums, two arrays that pass 2 adds as flat component arrays.
+    /// The j-side force and `tor` sums of every particle, accumulated by the pair pass itself in
+    /// list order (the order in which pass 2 would gather them) — on one thread by every block,
+    /// on several by the pushing segment (see [`Self::forces`]) — so that pass 2 adds one record
+    /// per particle instead of reading every incoming entry's buffer: the force sums and the
+    /// `tor` sums, two arrays that pass 2 adds as flat component arrays.
     incoming: [Vec<V3>; 2],
     /// Per particle (Δt/2)/m and (Δt/2)/(0.4 R² m), the LAMMPS `dtfm` and `dtirotate`, computed
     /// once with LAMMPS's expressions (so the kicks are bitwise those of computing them every
@@ -183,6 +186,9 @@ pub struct DemWorld<M: ContactModel> {
     /// Evaluate the contact law four contacts at a time where the CPU has the four-lane
     /// instructions ([`lanes`]); bitwise the same results as one at a time.
     simd: bool,
+    /// With several threads, let the first blocks of the pair pass add the j-side sums as they go
+    /// (see [`Self::forces`]); `false` gathers every j-side sum in pass 2 instead.
+    pushing_segment: bool,
 }
 
 impl<M: ContactModel> DemWorld<M> {
@@ -221,6 +227,7 @@ impl<M: ContactModel> DemWorld<M> {
             coef: KickCoef::default(),
             n_active: 0,
             simd: true,
+            pushing_segment: true,
         }
     }
 
@@ -229,6 +236,14 @@ impl<M: ContactModel> DemWorld<M> {
     /// way (test `four_lane_and_scalar_pair_passes_give_bitwise_the_same_run`).
     pub fn use_simd(&mut self, on: bool) {
         self.simd = on;
+    }
+
+    /// With several threads, whether the first blocks of the pair pass sum the j-side forces as
+    /// they go (the default, `true`) or every j-side sum is gathered from the entries' buffers in
+    /// pass 2 (`false`). Bitwise the same results either way (the `cases/dem_bed.toml`
+    /// `state_digest` on 1 and 2 threads); only the work differs. One thread always sums as it goes.
+    pub fn use_pushing_segment(&mut self, on: bool) {
+        self.pushing_segment = on;
     }
 
     /// Whether contacts are evaluated four at a time on this CPU.
@@ -754,9 +769,13 @@ impl<M: ContactModel> DemWorld<M> {
     ///
     /// Pass 1 (entry blocks = the rows of a fixed block of particles): every pair (i, j > i) of the
     /// flat half list; the force on i is summed into i (its row belongs to the block), the force on
-    /// j stays in the entry's buffer. Pass 2 (same particle blocks): the incoming entries of the
-    /// block's particles (transposed list, ordered by j), the nearby walls, then F_ext + m g and
-    /// T = −R Σ tor. Blocks never depend on the thread count, so neither does any sum's order.
+    /// j stays in the entry's buffer, and the blocks of the pushing segment (all on one thread; on
+    /// several, the prefix of blocks that one thread takes from the front while the others take
+    /// blocks from the back) also add it to j's running j-side sum. Pass 2 (same particle
+    /// blocks): each particle's j-side sum continued with its incoming entries from the other
+    /// blocks (transposed list, in list order), the nearby walls, then F_ext + m g and
+    /// T = −R Σ tor. Blocks never depend on the thread count, and every sum runs in list order
+    /// wherever the segment ends, so no result depends on the thread count.
     pub fn compute_forces(&mut self, update: bool) {
         self.forces(update, false);
     }
@@ -903,24 +922,86 @@ impl<M: ContactModel> DemWorld<M> {
             );
             (nt as u64, maxov)
         };
-        let serial = self.pool.is_none();
+        // The j-side sums. The blocks before `bm` (the "pushing" segment, run in order by one
+        // thread) add each touching entry's force into the j-side records `incoming` as they go,
+        // in list order; the blocks from `bm` on only keep the force in the entry's buffer, and
+        // pass 2 continues each record with those entries, again in list order. Every record is
+        // thus the same running sum in list order for any `bm` — so for any thread count (one
+        // thread: `bm` = all blocks) — and the thread that gathers a record reads only entries of
+        // the non-pushing blocks, which it or its neighbour wrote.
         let [inc_f, inc_t] = &mut self.incoming;
-        let results: Vec<(u64, f64)> = match &self.pool {
-            Some(pool) => pool.install(|| {
-                jobs.into_par_iter()
-                    .map(|job| block_job(job, None))
-                    .collect()
-            }),
-            None => {
-                for v in [&mut *inc_f, &mut *inc_t] {
-                    v.clear();
-                    v.resize(n, [0.0; 3]);
-                }
-                jobs.into_iter()
-                    .map(|job| block_job(job, Some((&mut inc_f[..], &mut inc_t[..]))))
-                    .collect()
+        let zero_incoming = |inc_f: &mut Vec<V3>, inc_t: &mut Vec<V3>| {
+            for v in [inc_f, inc_t] {
+                v.clear();
+                v.resize(n, [0.0; 3]);
             }
         };
+        let (bm, results): (usize, Vec<(u64, f64)>) = match &self.pool {
+            Some(pool) if self.pushing_segment => {
+                // one thread takes blocks from the front and pushes, the others take blocks from
+                // the back and store, until they meet: the pushing blocks are a prefix whose
+                // length follows the actual speed of the threads
+                let others = pool.current_num_threads().max(2) - 1;
+                let slots: Vec<Mutex<Option<Job>>> =
+                    jobs.into_iter().map(|j| Mutex::new(Some(j))).collect();
+                let ends = BlockEnds::new(nblocks);
+                let take = |k: usize| {
+                    slots[k]
+                        .lock()
+                        .expect("block slot")
+                        .take()
+                        .expect("every block is claimed once")
+                };
+                let (mut a, b) = pool.install(|| {
+                    rayon::join(
+                        || {
+                            zero_incoming(inc_f, inc_t);
+                            let mut out = Vec::new();
+                            while let Some(k) = ends.claim_front() {
+                                out.push(block_job(
+                                    take(k),
+                                    Some((&mut inc_f[..], &mut inc_t[..])),
+                                ));
+                            }
+                            out
+                        },
+                        || {
+                            (0..others)
+                                .into_par_iter()
+                                .flat_map_iter(|_| {
+                                    let mut out = Vec::new();
+                                    while let Some(k) = ends.claim_back() {
+                                        out.push(block_job(take(k), None));
+                                    }
+                                    out
+                                })
+                                .collect::<Vec<_>>()
+                        },
+                    )
+                });
+                a.extend(b);
+                (ends.front(), a)
+            }
+            Some(pool) => {
+                zero_incoming(inc_f, inc_t);
+                let res = pool.install(|| {
+                    jobs.into_par_iter()
+                        .map(|job| block_job(job, None))
+                        .collect()
+                });
+                (0, res)
+            }
+            None => {
+                zero_incoming(inc_f, inc_t);
+                let res = jobs
+                    .into_iter()
+                    .map(|job| block_job(job, Some((&mut inc_f[..], &mut inc_t[..]))))
+                    .collect();
+                (nblocks, res)
+            }
+        };
+        // first entry of the non-pushing blocks
+        let k_push_end = nl.offs[(bm * BLOCK).min(n)];
         let mut stats = ForceStats::default();
         for (c, m) in results {
             stats.pair_contacts += c;
@@ -929,7 +1010,7 @@ impl<M: ContactModel> DemWorld<M> {
 
         // --- pass 2: incoming entries, walls, external force, gravity, torque -----------------
         let pf: &[[f64; 6]] = &st.pair_force;
-        let inc: Option<(&[V3], &[V3])> = serial.then_some((&self.incoming[0], &self.incoming[1]));
+        let (inf_all, int_all): (&[V3], &[V3]) = (&self.incoming[0], &self.incoming[1]);
         let in_offs: &[u32] = &st.nl.in_offs;
         let in_k: &[u32] = &st.nl.in_k;
         let walls: &[PlaneWall] = &self.params.walls;
@@ -972,44 +1053,45 @@ impl<M: ContactModel> DemWorld<M> {
         let gather_block = |(b, f, t, ws, vb, wb): GJob| -> (u64, f64, bool) {
             let i0 = b * BLOCK;
             // incoming entries of each particle
-            match inc {
-                // one thread: summed by pass 1 in this very order
-                Some((inf, int)) => {
-                    let s = i0..i0 + f.len();
-                    let (inf, int) = (&inf[s.clone()], &int[s]);
-                    lanes::dispatch_if(
-                        simd,
-                        #[inline(always)]
-                        |_| {
-                            add_flat(f, inf);
-                            add_flat(t, int);
-                        },
-                    );
-                }
-                // summed without branches (non-touching entries hold zero force buffers)
-                None => {
-                    for (li, (fj, tj)) in f.iter_mut().zip(t.iter_mut()).enumerate() {
-                        let j = i0 + li;
-                        let q0 = in_offs[j] as usize;
-                        let q1 = in_offs[j + 1] as usize;
-                        let mut af = [0.0; 3];
-                        let mut at = [0.0; 3];
-                        for &k in &in_k[q0..q1] {
-                            let e = &pf[k as usize];
-                            af[0] -= e[0];
-                            af[1] -= e[1];
-                            af[2] -= e[2];
-                            at[0] += e[3];
-                            at[1] += e[4];
-                            at[2] += e[5];
-                        }
-                        fj[0] += af[0];
-                        fj[1] += af[1];
-                        fj[2] += af[2];
-                        tj[0] += at[0];
-                        tj[1] += at[1];
-                        tj[2] += at[2];
+            let s = i0..i0 + f.len();
+            let (inf, int) = (&inf_all[s.clone()], &int_all[s]);
+            if b < bm {
+                // every incoming entry is in a pushing block: summed by pass 1 in this very order
+                lanes::dispatch_if(
+                    simd,
+                    #[inline(always)]
+                    |_| {
+                        add_flat(f, inf);
+                        add_flat(t, int);
+                    },
+                );
+            } else {
+                // the pushed part, continued with the entries of the non-pushing blocks (the
+                // incoming entries are in list order); without branches on the contact state
+                // (non-touching entries hold zero force buffers)
+                for (li, (fj, tj)) in f.iter_mut().zip(t.iter_mut()).enumerate() {
+                    let j = i0 + li;
+                    let q0 = in_offs[j] as usize;
+                    let q1 = in_offs[j + 1] as usize;
+                    let ks = &in_k[q0..q1];
+                    let first = ks.partition_point(|&k| k < k_push_end);
+                    let mut af = inf[li];
+                    let mut at = int[li];
+                    for &k in &ks[first..] {
+                        let e = &pf[k as usize];
+                        af[0] -= e[0];
+                        af[1] -= e[1];
+                        af[2] -= e[2];
+                        at[0] += e[3];
+                        at[1] += e[4];
+                        at[2] += e[5];
                     }
+                    fj[0] += af[0];
+                    fj[1] += af[1];
+                    fj[2] += af[2];
+                    tj[0] += at[0];
+                    tj[1] += at[1];
+                    tj[2] += at[2];
                 }
             }
             let (w0, w1) = if nw > 0 {
@@ -1525,6 +1607,52 @@ fn contact_pass<M: ContactModel>(
     maxov
 }
 
+/// The two ends of the pair pass's block range, claimed from the front by the pushing thread and
+/// from the back by the others (see [`DemWorld::forces`]): front in the high, back in the low 32
+/// bits, so that a claim is one compare-and-swap and every block is claimed exactly once.
+struct BlockEnds(AtomicU64);
+
+impl BlockEnds {
+    fn new(nblocks: usize) -> Self {
+        BlockEnds(AtomicU64::new(nblocks as u64))
+    }
+
+    fn claim(&self, from_front: bool) -> Option<usize> {
+        let mut s = self.0.load(Ordering::Acquire);
+        loop {
+            let (f, b) = (s >> 32, s & 0xffff_ffff);
+            if f >= b {
+                return None;
+            }
+            let (next, k) = if from_front {
+                (((f + 1) << 32) | b, f)
+            } else {
+                ((f << 32) | (b - 1), b - 1)
+            };
+            match self
+                .0
+                .compare_exchange_weak(s, next, Ordering::AcqRel, Ordering::Acquire)
+            {
+                Ok(_) => return Some(k as usize),
+                Err(now) => s = now,
+            }
+        }
+    }
+
+    fn claim_front(&self) -> Option<usize> {
+        self.claim(true)
+    }
+
+    fn claim_back(&self) -> Option<usize> {
+        self.claim(false)
+    }
+
+    /// Number of blocks claimed from the front (final once both sides have stopped).
+    fn front(&self) -> usize {
+        (self.0.load(Ordering::Acquire) >> 32) as usize
+    }
+}
+
 /// Per-particle kick coefficients (see `DemWorld::coef`) and the force pass's constants.
 fn kick_coefficients(p: &Particles, dt: f64, g: V3) -> KickCoef {
     let dtf = 0.5 * dt;
@@ -1940,6 +2068,42 @@ mod tests {
 
     fn bits(v: &[V3]) -> Vec<u64> {
         v.iter().flatten().map(|x| x.to_bits()).collect()
+    }
+
+    #[test]
+    fn block_ends_give_every_block_once_and_the_front_claims_a_prefix() {
+        for nblocks in [0usize, 1, 2, 7, 64] {
+            let ends = BlockEnds::new(nblocks);
+            let (front, back) = std::thread::scope(|sc| {
+                let f = sc.spawn(|| {
+                    let mut v = Vec::new();
+                    while let Some(k) = ends.claim_front() {
+                        v.push(k);
+                    }
+                    v
+                });
+                let b: Vec<_> = (0..3)
+                    .map(|_| {
+                        sc.spawn(|| {
+                            let mut v = Vec::new();
+                            while let Some(k) = ends.claim_back() {
+                                v.push(k);
+                            }
+                            v
+                        })
+                    })
+                    .collect();
+                let back: Vec<usize> = b.into_iter().flat_map(|h| h.join().unwrap()).collect();
+                (f.join().unwrap(), back)
+            });
+            // the front thread claims 0, 1, …, front − 1 in order; the others exactly the rest
+            assert_eq!(front, (0..front.len()).collect::<Vec<_>>());
+            assert_eq!(ends.front(), front.len());
+            let mut all: Vec<usize> = front.iter().chain(&back).copied().collect();
+            all.sort_unstable();
+            assert_eq!(all, (0..nblocks).collect::<Vec<_>>(), "{nblocks} blocks");
+            assert!(back.iter().all(|&k| k >= front.len()));
+        }
     }
 
     #[test]

@@ -104,6 +104,43 @@ fn immobile_particles_sorted_last_keep_runs_bit_identical_and_never_move() {
     assert!((0..first_immobile).any(|i| a.state.p.x[i] != x0[&a.state.p.id[i]]));
 }
 
+/// The pair pass on several threads lets one thread sum the j-side forces of the first blocks as
+/// it goes and gathers the rest in pass 2 (`DemWorld::use_pushing_segment`); wherever the split
+/// falls, every sum is the one-thread running sum in list order, so 1, 2 and 3 threads, with and
+/// without the pushing segment, give bitwise the same run (with fixed particles, whose j-side sums
+/// come from rows of both kinds of blocks).
+#[test]
+fn pushing_segment_keeps_runs_bitwise_those_of_one_thread() {
+    use jamflow_dem::{checkpoint, DemWorld, HookeHistory, State};
+    let (mut params, mut p) = validate::test_system(1500, 5);
+    params.sort_every = 5;
+    for i in (0..p.len()).step_by(9) {
+        p.state[i] = State::Fixed;
+        p.v[i] = [0.0; 3];
+        p.omega[i] = [0.0; 3];
+    }
+    let run = |threads: usize, push: bool| {
+        let mut w = DemWorld::new(
+            params.clone(),
+            HookeHistory::paper_table1(),
+            p.clone(),
+            threads,
+        );
+        w.use_pushing_segment(push);
+        w.run(1_500).unwrap();
+        assert!(w.state.last.pair_contacts > 0);
+        checkpoint::state_digest(&w.state)
+    };
+    let one = run(1, true);
+    for (threads, push) in [(2, true), (2, false), (3, true)] {
+        assert_eq!(
+            run(threads, push),
+            one,
+            "{threads} threads, pushing segment {push}"
+        );
+    }
+}
+
 /// A `reflect_lo` face is one-way: a particle leaving backwards through it is mirrored back in the
 /// same step and never wrapped to the far side, while without the flag it wraps; the upper face
 /// still wraps either way.
