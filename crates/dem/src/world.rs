@@ -941,49 +941,21 @@ impl<M: ContactModel> DemWorld<M> {
                 // one thread takes blocks from the front and pushes, the others take blocks from
                 // the back and store, until they meet: the pushing blocks are a prefix whose
                 // length follows the actual speed of the threads
-                let others = pool.current_num_threads().max(2) - 1;
-                let slots: Vec<Mutex<Option<Job>>> =
-                    jobs.into_iter().map(|j| Mutex::new(Some(j))).collect();
-                let ends = BlockEnds::new(nblocks);
-                let take = |k: usize| {
-                    slots[k]
-                        .lock()
-                        .expect("block slot")
-                        .take()
-                        .expect("every block is claimed once")
-                };
-                let (mut a, b) = pool.install(|| {
-                    rayon::join(
-                        || {
+                let mut zeroed = false;
+                front_and_back(
+                    pool,
+                    jobs,
+                    |job| {
+                        if !zeroed {
                             zero_incoming(inc_f, inc_t);
-                            let mut out = Vec::new();
-                            while let Some(k) = ends.claim_front() {
-                                out.push(block_job(
-                                    take(k),
-                                    Some((&mut inc_f[..], &mut inc_t[..])),
-                                ));
-                            }
-                            out
-                        },
-                        || {
-                            (0..others)
-                                .into_par_iter()
-                                .flat_map_iter(|_| {
-                                    let mut out = Vec::new();
-                                    while let Some(k) = ends.claim_back() {
-                                        out.push(block_job(take(k), None));
-                                    }
-                                    out
-                                })
-                                .collect::<Vec<_>>()
-                        },
-                    )
-                });
-                a.extend(b);
-                (ends.front(), a)
+                            zeroed = true;
+                        }
+                        block_job(job, Some((&mut inc_f[..], &mut inc_t[..])))
+                    },
+                    |job| block_job(job, None),
+                )
             }
             Some(pool) => {
-                zero_incoming(inc_f, inc_t);
                 let res = pool.install(|| {
                     jobs.into_par_iter()
                         .map(|job| block_job(job, None))
@@ -1053,7 +1025,8 @@ impl<M: ContactModel> DemWorld<M> {
         let gather_block = |(b, f, t, ws, vb, wb): GJob| -> (u64, f64, bool) {
             let i0 = b * BLOCK;
             // incoming entries of each particle
-            let s = i0..i0 + f.len();
+            // no pushing block ran (then the j-side records were not even cleared): nothing pushed
+            let s = if bm > 0 { i0..i0 + f.len() } else { 0..0 };
             let (inf, int) = (&inf_all[s.clone()], &int_all[s]);
             if b < bm {
                 // every incoming entry is in a pushing block: summed by pass 1 in this very order
@@ -1075,8 +1048,11 @@ impl<M: ContactModel> DemWorld<M> {
                     let q1 = in_offs[j + 1] as usize;
                     let ks = &in_k[q0..q1];
                     let first = ks.partition_point(|&k| k < k_push_end);
-                    let mut af = inf[li];
-                    let mut at = int[li];
+                    let (mut af, mut at) = if bm > 0 {
+                        (inf[li], int[li])
+                    } else {
+                        ([0.0; 3], [0.0; 3])
+                    };
                     for &k in &ks[first..] {
                         let e = &pf[k as usize];
                         af[0] -= e[0];
@@ -1134,7 +1110,9 @@ impl<M: ContactModel> DemWorld<M> {
             (wc, wov, ok)
         };
         let wres: Vec<(u64, f64, bool)> = match &self.pool {
-            Some(pool) => pool.install(|| gjobs.into_par_iter().map(gather_block).collect()),
+            // as pass 1: one thread from the front (the blocks whose j-side sums it pushed, still
+            // in its cache), the others from the back
+            Some(pool) => front_and_back(pool, gjobs, gather_block, gather_block).1,
             None => gjobs.into_iter().map(gather_block).collect(),
         };
         let mut finite = true;
@@ -1605,6 +1583,52 @@ fn contact_pass<M: ContactModel>(
         finish!(kk, cf.f, cf.tor, kin.rsq.sqrt(), radsum, inv_2rmin);
     }
     maxov
+}
+
+/// Run `jobs` on `pool`: one thread takes them from the front, in order, with `front`, the others
+/// take them from the back with `back`, until the two ends meet. Returns how many were taken from
+/// the front (a prefix of `jobs`) and every result, in no particular order.
+fn front_and_back<J: Send, R: Send>(
+    pool: &rayon::ThreadPool,
+    jobs: Vec<J>,
+    mut front: impl FnMut(J) -> R + Send,
+    back: impl Fn(J) -> R + Sync,
+) -> (usize, Vec<R>) {
+    let others = pool.current_num_threads().max(2) - 1;
+    let ends = BlockEnds::new(jobs.len());
+    let slots: Vec<Mutex<Option<J>>> = jobs.into_iter().map(|j| Mutex::new(Some(j))).collect();
+    let take = |k: usize| {
+        slots[k]
+            .lock()
+            .expect("job slot")
+            .take()
+            .expect("every job is claimed once")
+    };
+    let (mut a, b) = pool.install(|| {
+        rayon::join(
+            || {
+                let mut out = Vec::new();
+                while let Some(k) = ends.claim_front() {
+                    out.push(front(take(k)));
+                }
+                out
+            },
+            || {
+                (0..others)
+                    .into_par_iter()
+                    .flat_map_iter(|_| {
+                        let mut out = Vec::new();
+                        while let Some(k) = ends.claim_back() {
+                            out.push(back(take(k)));
+                        }
+                        out
+                    })
+                    .collect::<Vec<_>>()
+            },
+        )
+    });
+    a.extend(b);
+    (ends.front(), a)
 }
 
 /// The two ends of the pair pass's block range, claimed from the front by the pushing thread and
