@@ -187,7 +187,7 @@ pub struct DemWorld<M: ContactModel> {
     /// instructions ([`lanes`]); bitwise the same results as one at a time.
     simd: bool,
     /// With several threads, let the first blocks of the pair pass add the j-side sums as they go
-    /// (see [`Self::forces`]); `false` gathers every j-side sum in pass 2 instead.
+    /// and split both passes front/back (see [`Self::forces`]); `false`: the previous scheme.
     pushing_segment: bool,
 }
 
@@ -239,9 +239,11 @@ impl<M: ContactModel> DemWorld<M> {
     }
 
     /// With several threads, whether the first blocks of the pair pass sum the j-side forces as
-    /// they go (the default, `true`) or every j-side sum is gathered from the entries' buffers in
-    /// pass 2 (`false`). Bitwise the same results either way (the `cases/dem_bed.toml`
-    /// `state_digest` on 1 and 2 threads); only the work differs. One thread always sums as it goes.
+    /// they go and both passes split their blocks between one thread from the front and the others
+    /// from the back (the default, `true`), or every j-side sum is gathered from the entries'
+    /// buffers in pass 2 and rayon splits the blocks (`false`, the scheme before 2026-12-21).
+    /// Bitwise the same results either way (the `cases/dem_bed.toml` `state_digest` on 1 and 2
+    /// threads); only the work differs. One thread always sums as it goes.
     pub fn use_pushing_segment(&mut self, on: bool) {
         self.pushing_segment = on;
     }
@@ -1112,7 +1114,10 @@ impl<M: ContactModel> DemWorld<M> {
         let wres: Vec<(u64, f64, bool)> = match &self.pool {
             // as pass 1: one thread from the front (the blocks whose j-side sums it pushed, still
             // in its cache), the others from the back
-            Some(pool) => front_and_back(pool, gjobs, gather_block, gather_block).1,
+            Some(pool) if self.pushing_segment => {
+                front_and_back(pool, gjobs, gather_block, gather_block).1
+            }
+            Some(pool) => pool.install(|| gjobs.into_par_iter().map(gather_block).collect()),
             None => gjobs.into_iter().map(gather_block).collect(),
         };
         let mut finite = true;
