@@ -9,41 +9,18 @@
 //! `four_lane_and_scalar_pair_passes_give_bitwise_the_same_run`), so both see the same state.
 
 use jamflow_dem::DemWorld;
-use jamflow_sim::setup::{build, AnyModel};
-use std::path::Path;
-use std::time::Instant;
+
+#[path = "common/ab.rs"]
+mod ab;
 
 fn main() -> anyhow::Result<()> {
-    let args: Vec<String> = std::env::args().collect();
-    let case_file = args
-        .get(1)
-        .map(String::as_str)
-        .unwrap_or("cases/dem_bed.toml");
-    let num = |i: usize, d: u64| args.get(i).and_then(|s| s.parse().ok()).unwrap_or(d);
+    let args = ab::Args::from_env();
+    let (case_file, num) = (args.case(), |i, d| args.num(i, d));
     let (settle, rounds, steps) = (num(2, 4000), num(3, 20), num(4, 300));
-    let text = std::fs::read_to_string(case_file)?;
-    let case = jamflow_io::parse_case(&text, case_file)?;
-    let dir = Path::new(case_file).parent().unwrap_or(Path::new("."));
-    let built = build(&case, case_file, dir)?;
-    let AnyModel::Hooke(model) = built.model else {
-        anyhow::bail!("{case_file}: the four-lane law exists for the Hooke model only");
-    };
+    let (built, model) = ab::load_hooke(case_file)?;
     let mut w = DemWorld::new(built.params.clone(), model, built.particles.clone(), 1);
     w.run(settle)?;
-    let (mut on, mut off) = (Vec::new(), Vec::new());
-    for _ in 0..rounds {
-        for (simd, t) in [(true, &mut on), (false, &mut off)] {
-            w.use_simd(simd);
-            let t0 = Instant::now();
-            w.run(steps)?;
-            t.push(t0.elapsed().as_secs_f64() * 1e6 / steps as f64);
-        }
-    }
-    let median = |v: &mut Vec<f64>| {
-        v.sort_by(f64::total_cmp);
-        v[v.len() / 2]
-    };
-    let (a, b) = (median(&mut on), median(&mut off));
+    let (a, b) = ab::alternate(&mut w, rounds, steps, |w, simd| w.use_simd(simd))?;
     w.use_simd(true);
     println!(
         "{}",

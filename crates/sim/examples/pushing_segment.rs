@@ -10,25 +10,15 @@
 //! comparing the final state with a run that never switches.
 
 use jamflow_dem::DemWorld;
-use jamflow_sim::setup::{build, AnyModel};
-use std::path::Path;
-use std::time::Instant;
+
+#[path = "common/ab.rs"]
+mod ab;
 
 fn main() -> anyhow::Result<()> {
-    let args: Vec<String> = std::env::args().collect();
-    let case_file = args
-        .get(1)
-        .map(String::as_str)
-        .unwrap_or("cases/dem_bed.toml");
-    let num = |i: usize, d: u64| args.get(i).and_then(|s| s.parse().ok()).unwrap_or(d);
+    let args = ab::Args::from_env();
+    let (case_file, num) = (args.case(), |i, d| args.num(i, d));
     let (threads, settle, rounds, steps) = (num(2, 2), num(3, 4000), num(4, 20), num(5, 300));
-    let text = std::fs::read_to_string(case_file)?;
-    let case = jamflow_io::parse_case(&text, case_file)?;
-    let dir = Path::new(case_file).parent().unwrap_or(Path::new("."));
-    let built = build(&case, case_file, dir)?;
-    let AnyModel::Hooke(model) = built.model else {
-        anyhow::bail!("{case_file}: a Hooke case, please");
-    };
+    let (built, model) = ab::load_hooke(case_file)?;
     let new = || {
         DemWorld::new(
             built.params.clone(),
@@ -41,22 +31,9 @@ fn main() -> anyhow::Result<()> {
     w.run(settle)?;
     let mut reference = new();
     reference.run(settle)?;
-    let (mut on, mut off) = (Vec::new(), Vec::new());
-    for _ in 0..rounds {
-        for (push, t) in [(true, &mut on), (false, &mut off)] {
-            w.use_pushing_segment(push);
-            let t0 = Instant::now();
-            w.run(steps)?;
-            t.push(t0.elapsed().as_secs_f64() * 1e6 / steps as f64);
-        }
-    }
+    let (a, b) = ab::alternate(&mut w, rounds, steps, |w, push| w.use_pushing_segment(push))?;
     reference.run(2 * rounds * steps)?;
     let same = w.state.p.x == reference.state.p.x && w.state.p.v == reference.state.p.v;
-    let median = |v: &mut Vec<f64>| {
-        v.sort_by(f64::total_cmp);
-        v[v.len() / 2]
-    };
-    let (a, b) = (median(&mut on), median(&mut off));
     println!(
         "{}",
         serde_json::json!({
