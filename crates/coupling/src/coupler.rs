@@ -766,9 +766,10 @@ impl<M: ContactModel> CoupledSystem<M> {
 
 /// Smooths `fields` — the coupler's two sets, Ũ_f (3 fields) and step 4's φ_s, φ_s U_s, S (7) —
 /// a set of five or more split into two groups that run side by side when the DEM has more than
-/// one thread (between DEM sub-steps its threads are otherwise idle). The fields are independent and each is smoothed with the same arithmetic
-/// whatever group it is in (`smooth_many_equals_smoothing_each_field`), so the result does not
-/// depend on the thread count. Measured on the orifice grid, two threads: seven fields
+/// one thread (between DEM sub-steps its threads are otherwise idle). The fields are independent
+/// and each is smoothed with the same arithmetic whatever group it is in
+/// (`smooth_many_equals_smoothing_each_field`), so the result does not depend on the thread
+/// count. Measured on the orifice grid, two threads: seven fields
 /// 540 µs as one group, 325 µs as groups of four and three; three fields (Ũ_f) 250 µs as one
 /// group and 270–280 µs split (one group of three is as fast as a group of two), so sets of
 /// fewer than five fields stay whole.

@@ -984,7 +984,10 @@ impl<M: ContactModel> DemWorld<M> {
 
         // --- pass 2: incoming entries, walls, external force, gravity, torque -----------------
         let pf: &[[f64; 6]] = &st.pair_force;
-        let (inf_all, int_all): (&[V3], &[V3]) = (&self.incoming[0], &self.incoming[1]);
+        // the j-side records hold the pushed sums only when a pushing block ran (otherwise they
+        // were not even cleared)
+        let pushed: Option<(&[V3], &[V3])> =
+            (bm > 0).then_some((&self.incoming[0], &self.incoming[1]));
         let in_offs: &[u32] = &st.nl.in_offs;
         let in_k: &[u32] = &st.nl.in_k;
         let walls: &[PlaneWall] = &self.params.walls;
@@ -1027,10 +1030,9 @@ impl<M: ContactModel> DemWorld<M> {
         let gather_block = |(b, f, t, ws, vb, wb): GJob| -> (u64, f64, bool) {
             let i0 = b * BLOCK;
             // incoming entries of each particle
-            // no pushing block ran (then the j-side records were not even cleared): nothing pushed
-            let s = if bm > 0 { i0..i0 + f.len() } else { 0..0 };
-            let (inf, int) = (&inf_all[s.clone()], &int_all[s]);
-            if b < bm {
+            let pushed = pushed.map(|(inf, int)| (&inf[i0..i0 + f.len()], &int[i0..i0 + f.len()]));
+            // (b < bm implies that a pushing block ran)
+            if let Some((inf, int)) = pushed.filter(|_| b < bm) {
                 // every incoming entry is in a pushing block: summed by pass 1 in this very order
                 lanes::dispatch_if(
                     simd,
@@ -1050,11 +1052,8 @@ impl<M: ContactModel> DemWorld<M> {
                     let q1 = in_offs[j + 1] as usize;
                     let ks = &in_k[q0..q1];
                     let first = ks.partition_point(|&k| k < k_push_end);
-                    let (mut af, mut at) = if bm > 0 {
-                        (inf[li], int[li])
-                    } else {
-                        ([0.0; 3], [0.0; 3])
-                    };
+                    let (mut af, mut at) =
+                        pushed.map_or(([0.0; 3], [0.0; 3]), |(inf, int)| (inf[li], int[li]));
                     for &k in &ks[first..] {
                         let e = &pf[k as usize];
                         af[0] -= e[0];
