@@ -13,7 +13,7 @@ use clap::{Parser, Subcommand};
 #[derive(Parser)]
 #[command(
     name = "jamflow",
-    version,
+    version = jamflow_sim::VERSION,
     about = "Coupled CFD-DEM solver for particle jamming studies"
 )]
 struct Cli {

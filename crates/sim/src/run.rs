@@ -269,7 +269,7 @@ fn run_generic<M: ContactModel + Potential + Copy>(
         "case": case.run.name,
         "case_file": case_file.display().to_string(),
         "case_hash": hash,
-        "jamflow_version": env!("CARGO_PKG_VERSION"),
+        "jamflow_version": crate::VERSION,
         "model": match built.model { AnyModel::Hooke(_) => "hooke", AnyModel::Hertz(_) => "hertz" },
         "damping_mode": built.damping_mode,
         "dt_s": dt,

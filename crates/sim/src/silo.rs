@@ -408,7 +408,7 @@ fn run_generic<M: ContactModel + Copy>(
         "case": case.run.name,
         "case_file": case_file.display().to_string(),
         "case_hash": crate::run::case_hash(case_text),
-        "jamflow_version": env!("CARGO_PKG_VERSION"),
+        "jamflow_version": crate::VERSION,
         "trial": {
             "kind": "silo",
             "r_ratio": s.r_ratio, "d_m": s.d, "rho_s_kg_m3": s.rho_s, "gravity_m_s2": s.gravity,

@@ -707,7 +707,7 @@ fn run_generic<M: ContactModel + Potential + Copy>(
         "case": case.run.name,
         "case_file": case_file.display().to_string(),
         "case_hash": crate::run::case_hash(case_text),
-        "jamflow_version": env!("CARGO_PKG_VERSION"),
+        "jamflow_version": crate::VERSION,
         "trial": {
             "ub_m_s": t.ub, "d_m": d, "r_ratio": t.pipe_diameter / d, "phi0": t.phi0,
             "rho_s_kg_m3": t.rho_s, "rho_f_kg_m3": t.rho_f, "nu_m2_s": t.nu,

@@ -144,6 +144,20 @@ pub fn open_dir(
     for b in &bad {
         eprintln!("warning: ignoring unreadable trial record {b} (the trial runs again)");
     }
+    let mut builds: BTreeMap<&str, usize> = BTreeMap::new();
+    for r in records.values() {
+        if r.jamflow_version != crate::VERSION {
+            *builds.entry(r.jamflow_version.as_str()).or_default() += 1;
+        }
+    }
+    for (v, n) in &builds {
+        eprintln!(
+            "warning: {n} finished trial(s) in {} were run by build {v}, not this one ({}); \
+             their rows keep their own jamflow_version",
+            out.display(),
+            crate::VERSION
+        );
+    }
     let study = super::refine::expand(study, &records)?;
     let m = Manifest::of(&study);
     check_records(out, &m, &records)?;
@@ -230,7 +244,7 @@ pub fn run_one(study: &Study, t: &Trial, out: &Path) -> Result<TrialRecord> {
         seed: t.seed,
         point: t.point.clone(),
         case_hash: t.case_hash.clone(),
-        jamflow_version: env!("CARGO_PKG_VERSION").to_string(),
+        jamflow_version: crate::VERSION.to_string(),
         columns: SUMMARY_COLUMNS.iter().map(|c| c.0.to_string()).collect(),
         values: summary_values(&summary),
         wall_clock_s: wall,

@@ -104,7 +104,7 @@ impl Manifest {
             study_file: study.file.display().to_string(),
             base_case: study.base.display().to_string(),
             keep: study.keep,
-            jamflow_version: env!("CARGO_PKG_VERSION").to_string(),
+            jamflow_version: crate::VERSION.to_string(),
             axes: study.axes.iter().map(|a| a.name.clone()).collect(),
             seeds: study.seeds.clone(),
             trials: study
@@ -176,14 +176,24 @@ pub struct TrialRecord {
 }
 
 impl TrialRecord {
-    /// Everything of the record that must be equal for two runs of the same trial.
+    /// Everything of the record that must be equal for two runs of the same trial: all but the
+    /// wall clock and the build that ran it (`jamflow_version`), so that shards run by two
+    /// builds merge when the builds gave the trial the same results.
     pub fn same_result(&self, o: &TrialRecord) -> bool {
+        let results = |r: &TrialRecord| {
+            r.columns
+                .iter()
+                .zip(&r.values)
+                .filter(|(c, _)| c.as_str() != "jamflow_version")
+                .map(|(_, v)| v.clone())
+                .collect::<Vec<_>>()
+        };
         self.key == o.key
             && self.case_hash == o.case_hash
             && self.point == o.point
             && self.seed == o.seed
             && self.columns == o.columns
-            && self.values == o.values
+            && results(self) == results(o)
     }
 }
 
@@ -197,10 +207,13 @@ fn cell(v: Option<&Value>) -> String {
     }
 }
 
-/// Keys of `summary.json` that differ between runs of the same trial (timings) or name the
-/// folder it ran in; left out of `result_hash`.
-pub const VOLATILE_SUMMARY_KEYS: [&str; 6] = [
+/// Keys of `summary.json` that differ between runs of the same trial (timings), name the
+/// folder it ran in or name the build (`jamflow_version`, which carries the git commit: two
+/// builds that give the same trial the same results give it the same hash); left out of
+/// `result_hash`.
+pub const VOLATILE_SUMMARY_KEYS: [&str; 7] = [
     "wall_clock_s",
+    "jamflow_version",
     "dem_s",
     "cfd_s",
     "coupling_s",
@@ -639,6 +652,36 @@ mod tests {
     }
 
     #[test]
+    fn records_of_two_builds_with_the_same_results_are_the_same_result() {
+        let cols: Vec<String> = SUMMARY_COLUMNS.iter().map(|c| c.0.to_string()).collect();
+        let iv = cols.iter().position(|c| c == "jamflow_version").unwrap();
+        let inp = cols.iter().position(|c| c == "n_p").unwrap();
+        let mut vals = vec![String::new(); cols.len()];
+        vals[inp] = "12".into();
+        vals[iv] = "0.1.0+0123456789ab".into();
+        let a = TrialRecord {
+            format: FORMAT,
+            study: "s".into(),
+            key: "phi0=0.1;seed=1".into(),
+            stem: "phi0=0.1,seed=1".into(),
+            seed: 1,
+            point: vec!["0.1".into()],
+            case_hash: "h".into(),
+            jamflow_version: vals[iv].clone(),
+            columns: cols,
+            values: vals,
+            wall_clock_s: 1.0,
+        };
+        let mut b = a.clone();
+        b.values[iv] = "0.1.0+ba9876543210.modified".into();
+        b.jamflow_version = b.values[iv].clone();
+        b.wall_clock_s = 7.0;
+        assert!(a.same_result(&b));
+        b.values[inp] = "13".into();
+        assert!(!a.same_result(&b));
+    }
+
+    #[test]
     fn sweep_cells_are_exact() {
         let s: Value = serde_json::from_str(
             r#"{"status":"completed","jammed":true,"t_jam_s":0.045855466948830505,"n_p":9,
@@ -665,6 +708,7 @@ mod tests {
         let mut t = s.clone();
         t["wall_clock_s"] = serde_json::json!(12.5);
         t["case_file"] = serde_json::json!("elsewhere/case.toml");
+        t["jamflow_version"] = serde_json::json!("0.1.0+0123456789ab");
         assert_eq!(result_hash(&t), result_hash(&s));
         t["n_p"] = serde_json::json!(10);
         assert_ne!(result_hash(&t), result_hash(&s));
