@@ -133,6 +133,8 @@ pub fn orifice_system(s: &OrificeSetup) -> Result<CoupledSystem<HookeHistory>, C
     );
     fcfg.numerics.max_courant = 0.5;
     fcfg.numerics.convection = jamflow_fluid::config::Convection::LimitedLinear;
+    // as the trials (`trial.momentum_predictor`) and SediFoam: PISO without a momentum predictor
+    fcfg.numerics.momentum_predictor = false;
     let mut fluid = FluidSolver::new(fcfg)?;
     extrude_inlet(&mut fluid, 0.05);
     let dem = DemWorld::new(params, HookeHistory::paper_table1(), p, s.threads);

@@ -22,6 +22,9 @@ pub fn orifice_bench_config() -> crate::FluidConfig {
         1.5e-4,
     );
     cfg.numerics.convection = Convection::LimitedLinear;
+    // as the trials (`trial.momentum_predictor`, default false) and SediFoam: PISO without a
+    // momentum predictor
+    cfg.numerics.momentum_predictor = false;
     cfg
 }
 

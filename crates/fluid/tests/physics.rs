@@ -243,3 +243,47 @@ fn coupled_like_steps_are_bitwise_reproducible() {
     assert_eq!(ia, ib);
     assert!(a.iter().zip(&b).all(|(x, y)| x.to_bits() == y.to_bits()));
 }
+
+#[test]
+fn piso_without_momentum_predictor_reaches_the_developed_orifice_flow_of_the_predictor() {
+    // SediFoam's PISO (the trials' default) skips the momentum solve; at steady state both
+    // schemes satisfy the same discrete equations, so on the paper's orifice grid at U_b = 0.1 the
+    // developed flow and its pressure drop agree to the solver tolerance, while a single step
+    // differs (the predictor is really skipped).
+    let run = |predictor: bool, steps: usize| {
+        let mut c = jamflow_fluid::bench::orifice_bench_config();
+        c.numerics.momentum_predictor = predictor;
+        let mut s = FluidSolver::new(c).unwrap();
+        extrude_inlet(&mut s, 0.050);
+        let mut u_its = 0;
+        for _ in 0..steps {
+            u_its += s.step().unwrap().u_iterations.iter().sum::<usize>();
+        }
+        let dp = plane_pressure_at(&s, 0.045) - plane_pressure_at(&s, 0.0715);
+        (s.face_velocity(0).to_vec(), dp, u_its)
+    };
+    let (u1, _, its1) = run(true, 1);
+    let (u0, _, its0) = run(false, 1);
+    assert!(its1 > 0 && its0 == 0, "{its1} {its0}");
+    let du1 = u1
+        .iter()
+        .zip(&u0)
+        .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+    let (u1, dp1, _) = run(true, 600);
+    let (u0, dp0_dev, _) = run(false, 600);
+    let umax = u1.iter().fold(0.0f64, |m, a| m.max(a.abs()));
+    let du = u1
+        .iter()
+        .zip(&u0)
+        .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+    eprintln!(
+        "one step: max |du| = {du1:.3e} m/s; 600 steps: max |du| / u_max = {:.3e}, dp {dp1:.4} vs {dp0_dev:.4} Pa",
+        du / umax
+    );
+    assert!(du1 > 1e-9, "the first step should differ: {du1:e}");
+    assert!(du < 1e-4 * umax, "{du} of {umax}");
+    assert!(
+        (dp1 - dp0_dev).abs() < 1e-4 * dp1.abs(),
+        "{dp1} vs {dp0_dev}"
+    );
+}

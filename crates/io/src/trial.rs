@@ -173,6 +173,11 @@ pub struct TrialSection {
     /// Fluid cells per axis (paper: 1.0 × 0.8 × 0.8 mm → [72, 9, 9]).
     #[serde(default = "d_cells")]
     pub cells: [usize; 3],
+    /// [D] Solve the fluid momentum equation before the PISO correctors. Off by default: the
+    /// paper's solver (SediFoam, `UEqns.H`) assembles the momentum matrix but does not solve it
+    /// (reference/sedifoam-algorithm.md §1, §8). Both reach the same steady flow.
+    #[serde(default)]
+    pub momentum_predictor: bool,
     /// Observation time T_obs in units of T_journey = duct_length/U_b (SPEC: 4).
     #[serde(default = "d_obs")]
     pub observation: f64,

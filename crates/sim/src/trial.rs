@@ -110,6 +110,7 @@ pub fn trial_to_case(tc: &TrialCase) -> Result<Case> {
     };
     let mut num = Numerics::with_dt(1e-4);
     num.convection = Convection::LimitedLinear;
+    num.momentum_predictor = t.momentum_predictor;
     let fluid = FluidConfig {
         grid: GridConfig {
             cells: t.cells,
@@ -714,6 +715,7 @@ fn run_generic<M: ContactModel + Potential + Copy>(
             "t_journey_s": tj, "t_obs_s": t_obs, "quiet_window_s": quiet,
             "seed": t.seed.unwrap_or(tc.run.seed),
             "lining_placement": t.lining_placement, "pipe_shape": t.pipe_shape,
+            "momentum_predictor": t.momentum_predictor,
         },
         "moving_particles": n_moving,
         "fixed_particles": p.len() - n_moving,

@@ -46,6 +46,8 @@ fn default_trial_jams_conserves_particles_and_balances_forces() {
     assert_eq!(s["particle_count_conserved"], true);
     assert_eq!(s["particles_inside_lining_max"], 0);
     assert!(s["max_momentum_mismatch"].as_f64().unwrap() < 1e-12);
+    // SediFoam's PISO: no momentum predictor unless the case asks for one
+    assert_eq!(s["trial"]["momentum_predictor"], false);
     let tj = s["t_jam_s"].as_f64().unwrap();
     let last = std::fs::read_to_string(out.join("crossings.csv")).unwrap();
     let n = last.lines().count() - 1;
