@@ -572,10 +572,26 @@ pub fn analyse(dir: &Path) -> Result<StudyAnalysis> {
         })
         .collect();
     let silo = rows.iter().any(|r| r.silo_d.is_some());
+    // A partial sweep (a resumed or still running one) may have rows at one R or one U_b only;
+    // the manifest's axes still say what the study varies. An orifice study's axes name trial
+    // keys (`r_ratio`, `d`, `ub`, with or without `trial.`); a silo study's `r_ratio` is the
+    // silo's and is told apart by the silo columns of its rows.
+    let axis_varies = |names: &[&str]| {
+        m.axes.iter().enumerate().any(|(k, a)| {
+            let a = a.strip_prefix("trial.").unwrap_or(a);
+            names.contains(&a)
+                && m.trials
+                    .iter()
+                    .filter_map(|t| t.point.get(k))
+                    .collect::<std::collections::BTreeSet<_>>()
+                    .len()
+                    > 1
+        })
+    };
     let kind = StudyKind {
-        varies_r: varies(&pr),
+        varies_r: varies(&pr) || (!silo && axis_varies(&["r_ratio", "d"])),
         varies_phi0: varies(&pphi),
-        varies_ub: varies(&pub_),
+        varies_ub: varies(&pub_) || (!silo && axis_varies(&["ub"])),
         silo,
     };
     let phi_axes: Vec<usize> = (0..roles.len()).filter(|&a| roles[a].drives_phi0).collect();

@@ -294,6 +294,40 @@ fn case1_without_r28_and_partial_cannot_decide_and_says_why() {
 }
 
 #[test]
+fn partial_case1_with_rows_at_one_r_is_still_judged_as_case1() {
+    // a sweep that has so far finished only its R = 3.2 trials (the order a running
+    // case1_reduced takes): the manifest's r_ratio axis still makes it a Case 1 study
+    let d = scratch("case1-one-r");
+    let trials = case1(&[2.0, 2.4, 3.2]);
+    let keep: Vec<bool> = trials
+        .iter()
+        .map(|t| (t.point[1] - 3.2).abs() < 1e-9)
+        .collect();
+    write_folder(&d, "case1-one-r", &["phi0", "r_ratio"], &trials, |i| {
+        keep[i]
+    })
+    .unwrap();
+    let a = analyse(&d).unwrap();
+    assert!(
+        a.kind.varies_r && !a.kind.varies_ub && !a.kind.silo,
+        "{:?}",
+        a.kind
+    );
+    let cs = checks(&a);
+    let ids: Vec<&str> = cs.iter().map(|c| c.id.as_str()).collect();
+    assert_eq!(ids, jamflow_sim::analysis::validate::CASE1_IDS.to_vec());
+    for c in &cs {
+        let note = c.note.clone().unwrap_or_default();
+        assert!(
+            !note.contains("study kind not detected"),
+            "{}: {note}",
+            c.id
+        );
+    }
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
 fn case2_synthetic_study_passes_v31_to_v34_with_stress_profiles() {
     let d = scratch("case2");
     write_folder(&d, "case2-synth", &["phi0", "ub"], &case2(), |_| true).unwrap();
