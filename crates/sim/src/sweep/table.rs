@@ -598,6 +598,23 @@ mod tests {
         assert!(compare_results(a, e).unwrap_err().contains("appears twice"));
     }
 
+    /// The record of trial `phi0=0.1;seed=1` of study `s` with these columns and values.
+    fn record(columns: Vec<String>, values: Vec<String>, version: &str) -> TrialRecord {
+        TrialRecord {
+            format: FORMAT,
+            study: "s".into(),
+            key: "phi0=0.1;seed=1".into(),
+            stem: "phi0=0.1,seed=1".into(),
+            seed: 1,
+            point: vec!["0.1".into()],
+            case_hash: "h".into(),
+            jamflow_version: version.into(),
+            columns,
+            values,
+            wall_clock_s: 1.0,
+        }
+    }
+
     #[test]
     fn sweep_results_of_records_with_older_columns_stay_rectangular() {
         let m = Manifest {
@@ -627,19 +644,7 @@ mod tests {
         let mut vals = vec![String::new(); 26];
         vals[0] = "completed".into();
         vals[25] = "0.1.0".into();
-        let r = TrialRecord {
-            format: FORMAT,
-            study: "s".into(),
-            key: "phi0=0.1;seed=1".into(),
-            stem: "phi0=0.1,seed=1".into(),
-            seed: 1,
-            point: vec!["0.1".into()],
-            case_hash: "h".into(),
-            jamflow_version: "0".into(),
-            columns: old,
-            values: vals,
-            wall_clock_s: 1.0,
-        };
+        let r = record(old, vals, "0");
         let recs: BTreeMap<String, TrialRecord> = [(r.key.clone(), r)].into_iter().collect();
         let text = String::from_utf8(results_csv(&m, &recs).unwrap()).unwrap();
         let (h, rows) = read_results(&text).unwrap();
@@ -659,19 +664,8 @@ mod tests {
         let mut vals = vec![String::new(); cols.len()];
         vals[inp] = "12".into();
         vals[iv] = "0.1.0+0123456789ab".into();
-        let a = TrialRecord {
-            format: FORMAT,
-            study: "s".into(),
-            key: "phi0=0.1;seed=1".into(),
-            stem: "phi0=0.1,seed=1".into(),
-            seed: 1,
-            point: vec!["0.1".into()],
-            case_hash: "h".into(),
-            jamflow_version: vals[iv].clone(),
-            columns: cols,
-            values: vals,
-            wall_clock_s: 1.0,
-        };
+        let v = vals[iv].clone();
+        let a = record(cols, vals, &v);
         let mut b = a.clone();
         b.values[iv] = "0.1.0+ba9876543210.modified".into();
         b.jamflow_version = b.values[iv].clone();
