@@ -180,20 +180,14 @@ impl TrialRecord {
     /// wall clock and the build that ran it (`jamflow_version`), so that shards run by two
     /// builds merge when the builds gave the trial the same results.
     pub fn same_result(&self, o: &TrialRecord) -> bool {
-        let results = |r: &TrialRecord| {
-            r.columns
-                .iter()
-                .zip(&r.values)
-                .filter(|(c, _)| c.as_str() != "jamflow_version")
-                .map(|(_, v)| v.clone())
-                .collect::<Vec<_>>()
-        };
         self.key == o.key
             && self.case_hash == o.case_hash
             && self.point == o.point
             && self.seed == o.seed
             && self.columns == o.columns
-            && results(self) == results(o)
+            && self.values.len() == o.values.len()
+            && (self.columns.iter().zip(self.values.iter().zip(&o.values)))
+                .all(|(c, (a, b))| a == b || c == "jamflow_version")
     }
 }
 
