@@ -44,7 +44,8 @@ pub struct SiloSection {
     /// D_s ≥ 10 R d, which the summary then reports).
     #[serde(default)]
     pub diameter: Option<f64>,
-    /// Diameter of the fixed spheres of the base, hole rim and side wall (m); default d.
+    /// Diameter of the fixed spheres of the base, hole rim and side wall (m); default
+    /// [`PAPER_WALL_SPHERE_OVER_D`] · d (0.45 mm for the SPEC's 1 mm beads).
     #[serde(default)]
     pub wall_sphere_diameter: Option<f64>,
     /// Solid fraction of the random insertion (the loose cloud that falls onto the plate).
@@ -116,6 +117,15 @@ fn d_check() -> f64 {
 /// SPEC §5: the silo is at least this many hole diameters wide.
 pub const SPEC_MIN_DIAMETER_FACTOR: f64 = 10.0;
 
+/// [D] Default fixed-sphere diameter of the silo over the bead diameter. The paper's silo
+/// (Appendix B) exists to validate "the fixed particles that construct the orifice", and those
+/// are its 0.45 mm lining spheres (Table 1; `trial.lining_diameter`) for its 1 mm grains, so
+/// the silo's hole, base and wall are built from the same 0.45 mm spheres by default. The rim's
+/// sphere size sets how sharp the hole's edge is: with d_b = d (this code's default until
+/// 2026-12-21) the rounded rim let an R = 3 bed pass ≥ 841 and 280 beads before a jam (two
+/// seeds), with 0.45 d it jammed after 9 (`docs/silo.md`, "The hole's fixed spheres").
+pub const PAPER_WALL_SPHERE_OVER_D: f64 = 0.45;
+
 impl SiloSection {
     /// Clear hole diameter D = R·d (m).
     pub fn hole_diameter(&self) -> f64 {
@@ -128,7 +138,8 @@ impl SiloSection {
     }
     /// Fixed-sphere diameter (m).
     pub fn wall_sphere(&self) -> f64 {
-        self.wall_sphere_diameter.unwrap_or(self.d)
+        self.wall_sphere_diameter
+            .unwrap_or(PAPER_WALL_SPHERE_OVER_D * self.d)
     }
     /// Does the silo meet SPEC §5's D_s ≥ 10 R d?
     pub fn meets_spec_diameter(&self) -> bool {
