@@ -231,12 +231,25 @@ pub fn parse_silo(text: &str, file: &str) -> Result<SiloCase, CaseError> {
                 format!("must be positive (got {w})"),
             );
         }
+        // the widest gap of the base and the wall has an inscribed radius of 0.1614 d_b
+        // (`jamflow_geom::silo`): a bead passes it when d < 0.323 d_b
+        if s.d < 0.33 * w {
+            return bad(
+                "silo.wall_sphere_diameter",
+                format!(
+                    "beads would pass between the wall spheres: d_b must be ≤ d/0.33 \
+                     ({:.4e} m; got {w})",
+                    s.d / 0.33
+                ),
+            );
+        }
         if w < 0.34 * s.d {
             return bad(
                 "silo.wall_sphere_diameter",
                 format!(
-                    "beads would pass between the wall spheres: d_b must be ≥ 0.34 d \
-                     ({:.4e} m; got {w})",
+                    "d_b must be ≥ 0.34 d ({:.4e} m; got {w}): the fixed-sphere count grows as \
+                     1/d_b² (a 45 mm silo holds ≈ 13 000 spheres of 0.45 mm), smaller spheres \
+                     only add cost",
                     0.34 * s.d
                 ),
             );
@@ -341,6 +354,23 @@ mod tests {
             "inventory = 500\nwall_sphere_diameter = 1e-4",
         ));
         assert!(e.contains("silo.wall_sphere_diameter"), "{e}");
+        // spheres over d/0.33 leave gaps a bead falls through
+        let e = err(&OK.replace(
+            "inventory = 500",
+            "inventory = 500\nwall_sphere_diameter = 3.1e-3",
+        ));
+        assert!(
+            e.contains("silo.wall_sphere_diameter") && e.contains("pass between"),
+            "{e}"
+        );
+        assert!(parse_silo(
+            &OK.replace(
+                "inventory = 500",
+                "inventory = 500\nwall_sphere_diameter = 3.0e-3"
+            ),
+            "s.toml"
+        )
+        .is_ok());
     }
 
     #[test]
