@@ -385,6 +385,15 @@ fn silo_synthetic_study_brackets_the_critical_ratio() {
     let cs = checks(&a);
     assert_eq!(cs.len(), 1);
     assert!(cs[0].pass, "{} {:?}", cs[0].measured, cs[0].note);
+    // at R = 6 nothing jams: the report still gives the discharged count, as a lower bound
+    let r6 = cs[0].measured["points"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|p| p["r"] == 6.0)
+        .unwrap();
+    assert_eq!(r6["discharged_lower_bound_mean_no_jam"], 5000.0);
+    assert_eq!(r6["discharged_before_jam_censored_mean"], Value::Null);
     let _ = std::fs::remove_dir_all(&d);
 }
 
