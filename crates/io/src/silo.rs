@@ -319,6 +319,8 @@ mod tests {
         assert!((s.hole_diameter() - 4.5e-3).abs() < 1e-15);
         assert!((s.silo_diameter() - 45e-3).abs() < 1e-15);
         assert!(s.meets_spec_diameter());
+        // [D] the paper's 0.45 mm orifice-lining spheres for the 1 mm beads
+        assert!((s.wall_sphere() - 0.45e-3).abs() < 1e-18);
         assert_eq!(s.quiet_window, 0.5);
         assert_eq!(c.contact.mu, 0.4);
     }
