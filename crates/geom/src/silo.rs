@@ -22,6 +22,10 @@ use std::f64::consts::PI;
 /// Radial and vertical pitch of the rings in units of the sphere diameter.
 pub const RING_PITCH: f64 = 0.866_025_403_784_438_6; // √3/2
 
+/// Inscribed radius of the widest gap of the base or the wall over d_b, √(1/4 + 3/16) − 1/2
+/// (module doc): a bead of diameter below 2 × this × d_b could pass.
+pub const WIDEST_GAP_RADIUS_OVER_DB: f64 = 0.161_437_827_766_147_7;
+
 /// The silo's fixed-sphere walls.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SiloWalls {

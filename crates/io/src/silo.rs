@@ -231,15 +231,15 @@ pub fn parse_silo(text: &str, file: &str) -> Result<SiloCase, CaseError> {
                 format!("must be positive (got {w})"),
             );
         }
-        // the widest gap of the base and the wall has an inscribed radius of 0.1614 d_b
-        // (`jamflow_geom::silo`): a bead passes it when d < 0.323 d_b
-        if s.d < 0.33 * w {
+        // a bead passes the widest gap of the base or the wall when d/2 < its inscribed radius
+        let w_max = s.d / (2.0 * jamflow_geom::silo::WIDEST_GAP_RADIUS_OVER_DB);
+        if w > w_max {
             return bad(
                 "silo.wall_sphere_diameter",
                 format!(
-                    "beads would pass between the wall spheres: d_b must be ≤ d/0.33 \
-                     ({:.4e} m; got {w})",
-                    s.d / 0.33
+                    "beads would pass between the wall spheres: d_b must be ≤ {w_max:.4e} m \
+                     ({:.3} d; got {w})",
+                    w_max / s.d
                 ),
             );
         }
@@ -356,7 +356,7 @@ mod tests {
             "inventory = 500\nwall_sphere_diameter = 1e-4",
         ));
         assert!(e.contains("silo.wall_sphere_diameter"), "{e}");
-        // spheres over d/0.33 leave gaps a bead falls through
+        // spheres over 3.097 d leave gaps a bead falls through
         let e = err(&OK.replace(
             "inventory = 500",
             "inventory = 500\nwall_sphere_diameter = 3.1e-3",

@@ -802,7 +802,7 @@ fn v36(a: &StudyAnalysis) -> Check {
             json!({"r": pt.r_ratio, "jammed": pt.n_jammed, "completed": pt.n_completed, "p_jam": pt.p_jam.map(|q| q.p),
                 "wilson95": pt.p_jam.map(|q| [q.lo, q.hi]),
                 "discharged_before_jam_censored_mean": pt.n_p.mean, "discharged_before_jam_jammed_mean": pt.n_p.jammed_only.map(|v| v.mean),
-                "discharged_lower_bound_mean_no_jam": pt.n_p.lower_bound, "discharged_mean": pt.discharged.map(|v| v.mean),
+                "discharged_lower_bound_mean_no_jam": pt.n_p.lower_bound,
                 "discharged_before_jam_jammed_sd": pt.n_p.jammed_only.and_then(|v| v.sd)})
         })
         .collect();
