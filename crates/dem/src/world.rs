@@ -183,6 +183,16 @@ pub struct DemWorld<M: ContactModel> {
     /// One past the last moving particle (set with `coef`): the integration loops stop there, as
     /// the particles behind it never move (the spatial sort puts them at the end).
     n_active: usize,
+    /// Rows whose forces the two passes compute at every step (set with `coef`): every particle
+    /// block up to the last one that holds a particle other than [`State::Fixed`]. The blocks
+    /// behind it hold only fixed particles, whose forces move nothing; they are completed on
+    /// demand by [`Self::complete_fixed_forces`] (see [`Self::use_fixed_forces_on_demand`]).
+    n_computed: usize,
+    /// `Some(n_computed)` after a force evaluation that left the forces of the fixed particles
+    /// from that row on to be completed.
+    fixed_stale_from: Option<usize>,
+    /// Whether the trailing fixed-only blocks are left out of the per-step passes.
+    fixed_on_demand: bool,
     /// Evaluate the contact law four contacts at a time where the CPU has the four-lane
     /// instructions ([`lanes`]); bitwise the same results as one at a time.
     simd: bool,
@@ -226,9 +236,26 @@ impl<M: ContactModel> DemWorld<M> {
             incoming: [Vec::new(), Vec::new()],
             coef: KickCoef::default(),
             n_active: 0,
+            n_computed: 0,
+            fixed_stale_from: None,
+            fixed_on_demand: true,
             simd: true,
             pushing_segment: true,
         }
+    }
+
+    /// Whether the forces of the fixed particles in the trailing fixed-only blocks (the lining
+    /// spheres of an orifice trial, behind the moving and held particles after the spatial sort)
+    /// are computed at the end of [`Self::run`] / [`Self::step`] / [`Self::compute_forces`] and
+    /// before a neighbour build (the default, `true`) instead of at every step (`false`). Their
+    /// forces act on nothing (fixed particles never move and the fluid does not see them), so
+    /// only the work differs: every force and torque, theirs included, is bitwise the same
+    /// whenever the world is seen from outside (test
+    /// `fixed_forces_on_demand_give_bitwise_the_same_run`).
+    pub fn use_fixed_forces_on_demand(&mut self, on: bool) {
+        self.complete_fixed_forces();
+        self.fixed_on_demand = on;
+        self.coef.clear();
     }
 
     /// Whether the pair and wall contacts may be evaluated four at a time where the CPU has AVX2
@@ -304,12 +331,14 @@ impl<M: ContactModel> DemWorld<M> {
 
     /// Advance one time step.
     pub fn step(&mut self) -> Result<bool, DemError> {
-        match self.pool.clone() {
+        let r = match self.pool.clone() {
             // run the whole step on a pool thread: the parallel loops inside then start without
             // waking the pool from outside (which costs more than a small system's step)
             Some(pool) => pool.install(|| self.step_inner()),
             None => self.step_inner(),
-        }
+        };
+        self.complete_fixed_forces();
+        r
     }
 
     fn step_inner(&mut self) -> Result<bool, DemError> {
@@ -337,10 +366,12 @@ impl<M: ContactModel> DemWorld<M> {
             }
             Ok(())
         };
-        match self.pool.clone() {
+        let r = match self.pool.clone() {
             Some(pool) => pool.install(|| go(self)),
             None => go(self),
-        }
+        };
+        self.complete_fixed_forces();
+        r
     }
 
     /// First half kick and drift (moving particles); returns whether any particle has moved more
@@ -528,6 +559,16 @@ impl<M: ContactModel> DemWorld<M> {
         if !self.coef.valid_for(n, dt, g) {
             self.coef = kick_coefficients(&self.state.p, dt, g);
             self.n_active = active_len(&self.state.p);
+            let st = &self.state.p.state;
+            self.n_computed = if self.fixed_on_demand {
+                let last = st
+                    .iter()
+                    .rposition(|&s| s != State::Fixed)
+                    .map_or(0, |k| k + 1);
+                (last.div_ceil(BLOCK) * BLOCK).min(n)
+            } else {
+                n
+            };
         }
     }
 
@@ -553,6 +594,8 @@ impl<M: ContactModel> DemWorld<M> {
     /// [`Self::rebuild`] after the particle arrays were compacted or reordered outside a build:
     /// `prior[i_new]` is the index particle `i_new` had in the current neighbour list.
     fn rebuild_mapped(&mut self, prior: Option<Vec<u32>>) {
+        // the entries' force buffers of the last evaluation are about to go
+        self.complete_fixed_forces();
         let bx = self.params.bx;
         if self.params.queued_reentry.iter().any(|&q| q) && self.queued_reentry() {
             self.coef.clear();
@@ -780,6 +823,49 @@ impl<M: ContactModel> DemWorld<M> {
     /// wherever the segment ends, so no result depends on the thread count.
     pub fn compute_forces(&mut self, update: bool) {
         self.forces(update, false);
+        self.complete_fixed_forces();
+    }
+
+    /// The forces and torques of the fixed particles that the last force evaluation left out
+    /// (rows from `n_computed` on, see [`Self::use_fixed_forces_on_demand`]), from the entries'
+    /// force buffers of that evaluation, with the operations of pass 2 in the same order: each
+    /// row starts from zero (pass 1), adds its incoming entries in list order (as the one-thread
+    /// j-side sums and the gather of pass 2 do), then T = −R τ and F + (F_ext + m g). Fixed
+    /// particles have no entries of their own and no wall contacts.
+    fn complete_fixed_forces(&mut self) {
+        let Some(m) = self.fixed_stale_from.take() else {
+            return;
+        };
+        let st = &mut self.state;
+        let (in_offs, in_k, pf) = (&st.nl.in_offs, &st.nl.in_k, &st.pair_force);
+        let p = &mut st.p;
+        let mg = &self.coef.mg;
+        for j in m..p.len() {
+            debug_assert_eq!(p.state[j], State::Fixed);
+            let (q0, q1) = (in_offs[j] as usize, in_offs[j + 1] as usize);
+            let (mut af, mut at) = ([0.0f64; 3], [0.0f64; 3]);
+            for &k in &in_k[q0..q1] {
+                let e = &pf[k as usize];
+                af[0] -= e[0];
+                af[1] -= e[1];
+                af[2] -= e[2];
+                at[0] += e[3];
+                at[1] += e[4];
+                at[2] += e[5];
+            }
+            let r = p.radius[j];
+            let (fe, g) = (p.f_ext[j], mg[j]);
+            let mut f = [0.0f64; 3];
+            let mut t = [0.0f64; 3];
+            for c in 0..3 {
+                f[c] += af[c];
+                t[c] += at[c];
+                t[c] *= -r;
+                f[c] += fe[c] + g[c];
+            }
+            p.f[j] = f;
+            p.torque[j] = t;
+        }
     }
 
     /// [`Self::compute_forces`], and with `kick` also the second half kick v += Δt/2 F/m,
@@ -790,7 +876,14 @@ impl<M: ContactModel> DemWorld<M> {
         let dt = self.params.dt;
         self.refresh_coef();
         let (coef, n_active): (&KickCoef, usize) = (&self.coef, self.n_active);
-        let n = self.state.p.len();
+        // rows the passes compute: the blocks behind `n` hold fixed particles only (no entries of
+        // their own, no wall contacts; see `n_computed`), completed on demand
+        let n = self.n_computed;
+        let n_all = self.state.p.len();
+        debug_assert!(
+            n == n_all || self.state.nl.offs[n] == self.state.nl.offs[n_all],
+            "fixed rows own no list entries"
+        );
         let st = &mut self.state;
         let ne = st.nl.j.len();
         st.pair_force.resize(ne, [0.0; 6]);
@@ -931,29 +1024,30 @@ impl<M: ContactModel> DemWorld<M> {
         // thus the same running sum in list order for any `bm` — so for any thread count (one
         // thread: `bm` = all blocks) — and the thread that gathers a record reads only entries of
         // the non-pushing blocks, which it or its neighbour wrote.
+        //
+        // The records are zero when an evaluation starts: pass 2 sets each one back to zero once
+        // it has added it (a store to a line it has just read, instead of a pass over all of
+        // them here). One more record, `n`, takes the pushes for the fixed rows that pass 2 does
+        // not compute (their sums are gathered on demand from the entries' buffers); it is never
+        // read.
         let [inc_f, inc_t] = &mut self.incoming;
-        let zero_incoming = |inc_f: &mut Vec<V3>, inc_t: &mut Vec<V3>| {
-            for v in [inc_f, inc_t] {
+        for v in [&mut *inc_f, &mut *inc_t] {
+            if v.len() != n + 1 {
                 v.clear();
-                v.resize(n, [0.0; 3]);
+                v.resize(n + 1, [0.0; 3]);
+            } else {
+                v[n] = [0.0; 3];
             }
-        };
+        }
         let (bm, results): (usize, Vec<(u64, f64)>) = match &self.pool {
             Some(pool) if self.pushing_segment => {
                 // one thread takes blocks from the front and pushes, the others take blocks from
                 // the back and store, until they meet: the pushing blocks are a prefix whose
                 // length follows the actual speed of the threads
-                let mut zeroed = false;
                 front_and_back(
                     pool,
                     jobs,
-                    |job| {
-                        if !zeroed {
-                            zero_incoming(inc_f, inc_t);
-                            zeroed = true;
-                        }
-                        block_job(job, Some((&mut inc_f[..], &mut inc_t[..])))
-                    },
+                    |job| block_job(job, Some((&mut inc_f[..], &mut inc_t[..]))),
                     |job| block_job(job, None),
                 )
             }
@@ -966,7 +1060,6 @@ impl<M: ContactModel> DemWorld<M> {
                 (0, res)
             }
             None => {
-                zero_incoming(inc_f, inc_t);
                 let res = jobs
                     .into_iter()
                     .map(|job| block_job(job, Some((&mut inc_f[..], &mut inc_t[..]))))
@@ -984,10 +1077,11 @@ impl<M: ContactModel> DemWorld<M> {
 
         // --- pass 2: incoming entries, walls, external force, gravity, torque -----------------
         let pf: &[[f64; 6]] = &st.pair_force;
-        // the j-side records hold the pushed sums only when a pushing block ran (otherwise they
-        // were not even cleared)
-        let pushed: Option<(&[V3], &[V3])> =
-            (bm > 0).then_some((&self.incoming[0], &self.incoming[1]));
+        // the j-side records hold pushed sums only when a pushing block ran (otherwise they are
+        // all zero and stay so)
+        let [inc_f, inc_t] = &mut self.incoming;
+        let mut pushed_rest: Option<(&mut [V3], &mut [V3])> =
+            (bm > 0).then_some((&mut inc_f[..n], &mut inc_t[..n]));
         let in_offs: &[u32] = &st.nl.in_offs;
         let in_k: &[u32] = &st.nl.in_k;
         let walls: &[PlaneWall] = &self.params.walls;
@@ -1004,6 +1098,7 @@ impl<M: ContactModel> DemWorld<M> {
             &'a mut [V3],
             &'a mut [V3],
             &'a mut [V3],
+            Option<(&'a mut [V3], &'a mut [V3])>,
         );
         let mut gjobs: Vec<GJob> = Vec::with_capacity(nblocks);
         {
@@ -1024,13 +1119,19 @@ impl<M: ContactModel> DemWorld<M> {
                 wr = r3;
                 vr = r4;
                 or = r5;
-                gjobs.push((b, a, c, d, e, g));
+                let rec = pushed_rest.take().map(|(pf_, pt_)| {
+                    let (a1, b1) = pf_.split_at_mut(len);
+                    let (a2, b2) = pt_.split_at_mut(len);
+                    pushed_rest = Some((b1, b2));
+                    (a1, a2)
+                });
+                gjobs.push((b, a, c, d, e, g, rec));
             }
         }
-        let gather_block = |(b, f, t, ws, vb, wb): GJob| -> (u64, f64, bool) {
+        let gather_block = |(b, f, t, ws, vb, wb, rec): GJob| -> (u64, f64, bool) {
             let i0 = b * BLOCK;
             // incoming entries of each particle
-            let pushed = pushed.map(|(inf, int)| (&inf[i0..i0 + f.len()], &int[i0..i0 + f.len()]));
+            let pushed = rec.as_ref().map(|(inf, int)| (&inf[..], &int[..]));
             // (b < bm implies that a pushing block ran)
             if let Some((inf, int)) = pushed.filter(|_| b < bm) {
                 // every incoming entry is in a pushing block: summed by pass 1 in this very order
@@ -1070,6 +1171,11 @@ impl<M: ContactModel> DemWorld<M> {
                     tj[1] += at[1];
                     tj[2] += at[2];
                 }
+            }
+            // the block's records are added: zero again for the next evaluation
+            if let Some((inf, int)) = rec {
+                inf.fill([0.0; 3]);
+                int.fill([0.0; 3]);
             }
             let (w0, w1) = if nw > 0 {
                 (wall_offs[b] as usize, wall_offs[b + 1] as usize)
@@ -1126,6 +1232,7 @@ impl<M: ContactModel> DemWorld<M> {
             finite &= ok;
         }
         st.last = stats;
+        self.fixed_stale_from = (n < n_all).then_some(n);
         finite
     }
 
@@ -1543,7 +1650,8 @@ fn contact_pass<M: ContactModel>(
             to[i - i0] = at;
             if let Some((inf, int)) = incoming.as_mut() {
                 // the same operations, in the same (list) order, as the gather of pass 2
-                let j = inp.js[kk + e0] as usize;
+                // the fixed rows behind the computed ones push into the last record, never read
+                let j = (inp.js[kk + e0] as usize).min(inf.len() - 1);
                 let e = &mut inf[j];
                 e[0] -= f[0];
                 e[1] -= f[1];
@@ -1942,8 +2050,9 @@ impl Potential for crate::contact::HertzMindlin {
 }
 
 /// Permutation (new → old) that orders particles by their cell in a grid of size ≈ `cell`, the
-/// moving ones first: the particles that never move then sit at the end of the arrays, where the
-/// integration loops and the neighbour build (their rows hold no j > i) skip them.
+/// moving ones first, then the held and last the fixed ones: the particles that never move then
+/// sit at the end of the arrays, where the integration loops and the neighbour build (their rows
+/// hold no j > i) skip them, and the force passes skip the blocks of fixed ones.
 fn spatial_order(x: &[V3], state: &[State], bx: &BoxDims, cell: f64) -> Vec<u32> {
     let l = bx.len();
     let nc: Vec<usize> = (0..3)
@@ -1961,11 +2070,18 @@ fn spatial_order(x: &[V3], state: &[State], bx: &BoxDims, cell: f64) -> Vec<u32>
         }
         (c[0] * nc[1] + c[1]) * nc[2] + c[2]
     };
-    let mut keyed: Vec<(bool, usize, u32)> = x
+    // mobile particles first, then held, then fixed: the fixed ones end the arrays, where the
+    // force passes can leave whole blocks of them out (`DemWorld::n_computed`)
+    let rank = |s: &State| match s {
+        State::Moving | State::Parked => 0u8,
+        State::Held => 1,
+        State::Fixed => 2,
+    };
+    let mut keyed: Vec<(u8, usize, u32)> = x
         .iter()
         .zip(state)
         .enumerate()
-        .map(|(i, (p, s))| (!s.is_mobile(), key(p), i as u32))
+        .map(|(i, (p, s))| (rank(s), key(p), i as u32))
         .collect();
     keyed.sort_unstable();
     keyed.into_iter().map(|(_, _, i)| i).collect()

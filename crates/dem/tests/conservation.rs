@@ -141,6 +141,63 @@ fn pushing_segment_keeps_runs_bitwise_those_of_one_thread() {
     }
 }
 
+/// The forces of the fixed particles behind the last moving block are computed on demand (at the
+/// end of `run`/`step` and before a neighbour build) instead of at every step: every force,
+/// torque and velocity — the fixed particles' included — is bitwise the same as computing them at
+/// every step, on 1, 2 and 3 threads, and whether the steps are taken in one `run` or one by one.
+#[test]
+fn fixed_forces_on_demand_give_bitwise_the_same_run() {
+    use jamflow_dem::{checkpoint, DemWorld, HookeHistory, State};
+    let (mut params, mut p) = validate::test_system(1500, 5);
+    params.sort_every = 5;
+    // a third fixed: after the first spatial sort they fill the last blocks (the orifice trial's
+    // lining spheres); held particles stay with the moving ones in the computed blocks
+    for i in (0..p.len()).step_by(3) {
+        p.state[i] = State::Fixed;
+        p.v[i] = [0.0; 3];
+        p.omega[i] = [0.0; 3];
+    }
+    p.state[1] = State::Held;
+    p.v[1] = [0.0; 3];
+    p.omega[1] = [0.0; 3];
+    let run = |threads: usize, on_demand: bool, one_by_one: bool| {
+        let mut w = DemWorld::new(
+            params.clone(),
+            HookeHistory::paper_table1(),
+            p.clone(),
+            threads,
+        );
+        w.use_fixed_forces_on_demand(on_demand);
+        if one_by_one {
+            for _ in 0..1_200 {
+                w.step().unwrap();
+            }
+        } else {
+            w.run(1_000).unwrap();
+            w.run(200).unwrap();
+        }
+        let fixed_loaded = (0..w.state.p.len())
+            .filter(|&i| w.state.p.state[i] == State::Fixed)
+            .filter(|&i| w.state.p.f[i] != [0.0; 3] && w.state.p.torque[i] != [0.0; 3])
+            .count();
+        assert!(
+            fixed_loaded > 10,
+            "{fixed_loaded} fixed particles carry a force"
+        );
+        assert_eq!(w.state.p.state.last(), Some(&State::Fixed));
+        checkpoint::state_digest(&w.state)
+    };
+    let every_step = run(1, false, false);
+    for (threads, one_by_one) in [(1, false), (1, true), (2, false), (3, true)] {
+        assert_eq!(
+            run(threads, true, one_by_one),
+            every_step,
+            "{threads} threads, one step at a time {one_by_one}"
+        );
+    }
+    assert_eq!(run(2, false, false), every_step);
+}
+
 /// A `reflect_lo` face is one-way: a particle leaving backwards through it is mirrored back in the
 /// same step and never wrapped to the far side, while without the flag it wraps; the upper face
 /// still wraps either way.
