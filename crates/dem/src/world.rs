@@ -843,16 +843,7 @@ impl<M: ContactModel> DemWorld<M> {
         for j in m..p.len() {
             debug_assert_eq!(p.state[j], State::Fixed);
             let (q0, q1) = (in_offs[j] as usize, in_offs[j + 1] as usize);
-            let (mut af, mut at) = ([0.0f64; 3], [0.0f64; 3]);
-            for &k in &in_k[q0..q1] {
-                let e = &pf[k as usize];
-                af[0] -= e[0];
-                af[1] -= e[1];
-                af[2] -= e[2];
-                at[0] += e[3];
-                at[1] += e[4];
-                at[2] += e[5];
-            }
+            let (af, at) = add_incoming(([0.0; 3], [0.0; 3]), &in_k[q0..q1], pf);
             let r = p.radius[j];
             let (fe, g) = (p.f_ext[j], mg[j]);
             let mut f = [0.0f64; 3];
@@ -1153,17 +1144,9 @@ impl<M: ContactModel> DemWorld<M> {
                     let q1 = in_offs[j + 1] as usize;
                     let ks = &in_k[q0..q1];
                     let first = ks.partition_point(|&k| k < k_push_end);
-                    let (mut af, mut at) =
+                    let start =
                         pushed.map_or(([0.0; 3], [0.0; 3]), |(inf, int)| (inf[li], int[li]));
-                    for &k in &ks[first..] {
-                        let e = &pf[k as usize];
-                        af[0] -= e[0];
-                        af[1] -= e[1];
-                        af[2] -= e[2];
-                        at[0] += e[3];
-                        at[1] += e[4];
-                        at[2] += e[5];
-                    }
+                    let (af, at) = add_incoming(start, &ks[first..], pf);
                     fj[0] += af[0];
                     fj[1] += af[1];
                     fj[2] += af[2];
@@ -2011,6 +1994,22 @@ fn add_flat(y: &mut [V3], x: &[V3]) {
     for (y, &x) in y.as_flattened_mut().iter_mut().zip(x.as_flattened()) {
         *y += x;
     }
+}
+
+/// A particle's incoming entries `ks` (list order) added to the running sums `(f, t)`: the force
+/// on j is minus the entry's force on i, the entry's `tor` part adds as it is (T = −R_j τ later).
+#[inline(always)]
+fn add_incoming((mut af, mut at): (V3, V3), ks: &[u32], pf: &[[f64; 6]]) -> (V3, V3) {
+    for &k in ks {
+        let e = &pf[k as usize];
+        af[0] -= e[0];
+        af[1] -= e[1];
+        af[2] -= e[2];
+        at[0] += e[3];
+        at[1] += e[4];
+        at[2] += e[5];
+    }
+    (af, at)
 }
 
 /// y += c x, element by element over flat component arrays (`y` already flattened).
