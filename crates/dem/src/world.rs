@@ -174,7 +174,9 @@ pub struct DemWorld<M: ContactModel> {
     /// list order (the order in which pass 2 would gather them) — on one thread by every block,
     /// on several by the pushing segment (see [`Self::forces`]) — so that pass 2 adds one record
     /// per particle instead of reading every incoming entry's buffer: the force sums and the
-    /// `tor` sums, two arrays that pass 2 adds as flat component arrays.
+    /// `tor` sums, two arrays that pass 2 adds as flat component arrays. One record per computed
+    /// row (`n_computed`) plus one that takes the pushes for the fixed rows behind them and is
+    /// never read; all zero between evaluations (pass 2 clears each record it adds).
     incoming: [Vec<V3>; 2],
     /// Per particle (Δt/2)/m and (Δt/2)/(0.4 R² m), the LAMMPS `dtfm` and `dtirotate`, computed
     /// once with LAMMPS's expressions (so the kicks are bitwise those of computing them every
