@@ -1073,8 +1073,11 @@ impl<M: ContactModel> DemWorld<M> {
         // the j-side records hold pushed sums only when a pushing block ran (otherwise they are
         // all zero and stay so)
         let [inc_f, inc_t] = &mut self.incoming;
-        let mut pushed_rest: Option<(&mut [V3], &mut [V3])> =
-            (bm > 0).then_some((&mut inc_f[..n], &mut inc_t[..n]));
+        let mut records = (bm > 0).then(|| {
+            inc_f[..n]
+                .chunks_mut(BLOCK)
+                .zip(inc_t[..n].chunks_mut(BLOCK))
+        });
         let in_offs: &[u32] = &st.nl.in_offs;
         let in_k: &[u32] = &st.nl.in_k;
         let walls: &[PlaneWall] = &self.params.walls;
@@ -1112,12 +1115,7 @@ impl<M: ContactModel> DemWorld<M> {
                 wr = r3;
                 vr = r4;
                 or = r5;
-                let rec = pushed_rest.take().map(|(pf_, pt_)| {
-                    let (a1, b1) = pf_.split_at_mut(len);
-                    let (a2, b2) = pt_.split_at_mut(len);
-                    pushed_rest = Some((b1, b2));
-                    (a1, a2)
-                });
+                let rec = records.as_mut().and_then(Iterator::next);
                 gjobs.push((b, a, c, d, e, g, rec));
             }
         }

@@ -46,14 +46,11 @@ fn immobile_particles_sorted_last_keep_runs_bit_identical_and_never_move() {
     let (mut params, mut p) = validate::test_system(900, 11);
     params.sort_every = 3;
     for i in 0..p.len() {
-        let s = match i % 7 {
-            0 | 3 => State::Fixed,
-            5 => State::Held,
-            _ => continue,
-        };
-        p.state[i] = s;
-        p.v[i] = [0.0; 3];
-        p.omega[i] = [0.0; 3];
+        match i % 7 {
+            0 | 3 => immobilise(&mut p, i, State::Fixed),
+            5 => immobilise(&mut p, i, State::Held),
+            _ => {}
+        }
     }
     let x0: std::collections::HashMap<u64, [f64; 3]> =
         (0..p.len()).map(|i| (p.id[i], p.x[i])).collect();
@@ -104,6 +101,13 @@ fn immobile_particles_sorted_last_keep_runs_bit_identical_and_never_move() {
     assert!((0..first_immobile).any(|i| a.state.p.x[i] != x0[&a.state.p.id[i]]));
 }
 
+/// Particle `i` made fixed or held, at rest.
+fn immobilise(p: &mut jamflow_dem::Particles, i: usize, s: jamflow_dem::State) {
+    p.state[i] = s;
+    p.v[i] = [0.0; 3];
+    p.omega[i] = [0.0; 3];
+}
+
 /// The pair pass on several threads lets one thread sum the j-side forces of the first blocks as
 /// it goes and gathers the rest in pass 2 (`DemWorld::use_pushing_segment`); wherever the split
 /// falls, every sum is the one-thread running sum in list order, so 1, 2 and 3 threads, with and
@@ -115,9 +119,7 @@ fn pushing_segment_keeps_runs_bitwise_those_of_one_thread() {
     let (mut params, mut p) = validate::test_system(1500, 5);
     params.sort_every = 5;
     for i in (0..p.len()).step_by(9) {
-        p.state[i] = State::Fixed;
-        p.v[i] = [0.0; 3];
-        p.omega[i] = [0.0; 3];
+        immobilise(&mut p, i, State::Fixed);
     }
     let run = |threads: usize, push: bool| {
         let mut w = DemWorld::new(
@@ -153,13 +155,9 @@ fn fixed_forces_on_demand_give_bitwise_the_same_run() {
     // a third fixed: after the first spatial sort they fill the last blocks (the orifice trial's
     // lining spheres); held particles stay with the moving ones in the computed blocks
     for i in (0..p.len()).step_by(3) {
-        p.state[i] = State::Fixed;
-        p.v[i] = [0.0; 3];
-        p.omega[i] = [0.0; 3];
+        immobilise(&mut p, i, State::Fixed);
     }
-    p.state[1] = State::Held;
-    p.v[1] = [0.0; 3];
-    p.omega[1] = [0.0; 3];
+    immobilise(&mut p, 1, State::Held);
     let run = |threads: usize, on_demand: bool, one_by_one: bool| {
         let mut w = DemWorld::new(
             params.clone(),
