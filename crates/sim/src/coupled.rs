@@ -17,8 +17,23 @@ use jamflow_io::case::Case;
 use jamflow_io::vtk::PvdSeries;
 use serde::Serialize;
 
-use crate::run::{write_particle_frame, write_rows, RunOptions, RunOutcome};
+use crate::run::{write_particle_frame, write_rows, RunOptions, RunOutcome, StepSchedule};
 use crate::setup::{AnyModel, Built};
+
+/// One particle frame (`particles.pvd`) and one fluid frame (`frames/fluid.pvd`) of a coupled
+/// system, written into `out`.
+pub(crate) fn write_coupled_frames<M: ContactModel>(
+    sys: &CoupledSystem<M>,
+    out: &Path,
+    particles: &mut PvdSeries,
+    fluid: &mut VtkSeries,
+) -> Result<()> {
+    write_particle_frame(&sys.dem, out, particles)?;
+    fluid
+        .write_frame(&sys.fluid)
+        .with_context(|| format!("cannot write fluid frame in {}", out.display()))?;
+    Ok(())
+}
 
 /// One row of `timeseries.csv` of a coupled run.
 #[derive(Debug, Clone, Serialize)]
@@ -152,20 +167,10 @@ fn run_generic<M: ContactModel + Potential + Copy>(
         sys.cg.options().bandwidth
     );
     let dt = plan.dt_cfd;
-    let total_steps = (case.run.duration / dt).round() as u64;
-    let stop_step = opts
-        .stop_at
-        .map(|t| ((t / dt).round() as u64).min(total_steps))
-        .unwrap_or(total_steps);
-    let every = |interval: f64, default: u64| -> u64 {
-        if interval > 0.0 {
-            ((interval / dt).round() as u64).max(1)
-        } else {
-            default
-        }
-    };
-    let frame_every = every(case.output.frame_interval, u64::MAX);
-    let ts_every = every(case.output.timeseries_interval, 10);
+    let schedule = StepSchedule::new(case.run.duration, dt, opts.stop_at);
+    let (total_steps, stop_step) = (schedule.total, schedule.stop);
+    let frame_every = schedule.every(case.output.frame_interval, u64::MAX);
+    let ts_every = schedule.every(case.output.timeseries_interval, 10);
 
     let pb = crate::run::progress_bar(
         opts.quiet,
@@ -175,13 +180,9 @@ fn run_generic<M: ContactModel + Potential + Copy>(
     let mut pframes = PvdSeries::default();
     let mut fframes = VtkSeries::new(out.join("frames"), "fluid");
     let mut rows = vec![row(&sys)];
-    let write_frames =
-        |sys: &CoupledSystem<M>, pf: &mut PvdSeries, ff: &mut VtkSeries| -> Result<()> {
-            write_particle_frame(&sys.dem, &out, pf)?;
-            ff.write_frame(&sys.fluid)
-                .with_context(|| format!("cannot write fluid frame in {}", out.display()))?;
-            Ok(())
-        };
+    let write_frames = |sys: &CoupledSystem<M>, pf: &mut PvdSeries, ff: &mut VtkSeries| {
+        write_coupled_frames(sys, &out, pf, ff)
+    };
     write_frames(&sys, &mut pframes, &mut fframes)?;
     let wall0 = Instant::now();
     let mut failure: Option<String> = None;

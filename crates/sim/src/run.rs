@@ -94,6 +94,37 @@ pub(crate) fn finish_with_summary(
     })
 }
 
+/// The step counts of a run of `duration` in steps of `dt`: the whole run, where it stops (the
+/// `--stop-at` time, if any, rounded to a step and capped at the whole run), and the step interval
+/// of each output.
+pub(crate) struct StepSchedule {
+    dt: f64,
+    /// Steps of the whole run.
+    pub total: u64,
+    /// Step at which this invocation stops.
+    pub stop: u64,
+}
+
+impl StepSchedule {
+    pub(crate) fn new(duration: f64, dt: f64, stop_at: Option<f64>) -> Self {
+        let total = (duration / dt).round() as u64;
+        let stop = stop_at
+            .map(|t| ((t / dt).round() as u64).min(total))
+            .unwrap_or(total);
+        StepSchedule { dt, total, stop }
+    }
+
+    /// Steps between two outputs of `interval` seconds (at least one), `default` for an interval
+    /// of 0 (the case files' "off" or "default").
+    pub(crate) fn every(&self, interval: f64, default: u64) -> u64 {
+        if interval > 0.0 {
+            ((interval / self.dt).round() as u64).max(1)
+        } else {
+            default
+        }
+    }
+}
+
 /// The run's progress bar on stderr (hidden with `quiet`; indicatif hides it when stderr is not
 /// a terminal).
 pub(crate) fn progress_bar(quiet: bool, len: u64, template: &str) -> ProgressBar {
@@ -188,21 +219,11 @@ fn run_generic<M: ContactModel + Potential + Copy>(
         ),
     };
 
-    let total_steps = (case.run.duration / dt).round() as u64;
-    let stop_step = opts
-        .stop_at
-        .map(|t| ((t / dt).round() as u64).min(total_steps))
-        .unwrap_or(total_steps);
-    let every = |interval: f64, default: u64| -> u64 {
-        if interval > 0.0 {
-            ((interval / dt).round() as u64).max(1)
-        } else {
-            default
-        }
-    };
-    let frame_every = every(case.output.frame_interval, u64::MAX);
-    let ts_every = every(case.output.timeseries_interval, 100);
-    let ckpt_every = every(case.output.checkpoint_interval, u64::MAX);
+    let plan = StepSchedule::new(case.run.duration, dt, opts.stop_at);
+    let (total_steps, stop_step) = (plan.total, plan.stop);
+    let frame_every = plan.every(case.output.frame_interval, u64::MAX);
+    let ts_every = plan.every(case.output.timeseries_interval, 100);
+    let ckpt_every = plan.every(case.output.checkpoint_interval, u64::MAX);
 
     let pb = progress_bar(
         opts.quiet,
@@ -401,4 +422,22 @@ fn write_checkpoint<M: ContactModel>(w: &DemWorld<M>, out: &Path, meta: &RunMeta
     };
     atomic_write(&out.join("checkpoint.bin"), &bincode::serialize(&rc)?)?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::StepSchedule;
+
+    #[test]
+    fn step_schedule_rounds_to_steps_caps_the_stop_and_keeps_the_default_for_zero() {
+        let s = StepSchedule::new(0.01, 1.0e-4, None);
+        assert_eq!((s.total, s.stop), (100, 100));
+        // a stop time past the end is the end; one inside it is rounded to a step
+        assert_eq!(StepSchedule::new(0.01, 1.0e-4, Some(1.0)).stop, 100);
+        assert_eq!(StepSchedule::new(0.01, 1.0e-4, Some(0.00251)).stop, 25);
+        assert_eq!(s.every(0.0, u64::MAX), u64::MAX);
+        assert_eq!(s.every(0.001, 7), 10);
+        // an interval shorter than a step still writes, once a step
+        assert_eq!(s.every(1.0e-6, 7), 1);
+    }
 }

@@ -41,7 +41,8 @@ use jamflow_study::stress::{
 };
 use serde::Serialize;
 
-use crate::run::{write_particle_frame, RunOptions, RunOutcome};
+use crate::coupled::write_coupled_frames;
+use crate::run::{RunOptions, RunOutcome, StepSchedule};
 use crate::setup::{build, AnyModel};
 
 /// The lining of a trial.
@@ -378,16 +379,9 @@ fn run_generic<M: ContactModel + Potential + Copy>(
     let sample_every = (t.sample_interval.unwrap_or(tj / 200.0) / plan.dt_cfd)
         .round()
         .max(1.0) as u64;
-    let frame_every = if case.output.frame_interval > 0.0 {
-        ((case.output.frame_interval / plan.dt_cfd).round() as u64).max(1)
-    } else {
-        u64::MAX
-    };
-    let max_steps = (case.run.duration / plan.dt_cfd).round() as u64;
-    let stop_steps = opts
-        .stop_at
-        .map(|s| ((s / plan.dt_cfd).round() as u64).min(max_steps))
-        .unwrap_or(max_steps);
+    let schedule = StepSchedule::new(case.run.duration, plan.dt_cfd, opts.stop_at);
+    let frame_every = schedule.every(case.output.frame_interval, u64::MAX);
+    let stop_steps = schedule.stop;
 
     let pb = crate::run::progress_bar(
         opts.quiet,
@@ -418,13 +412,9 @@ fn run_generic<M: ContactModel + Potential + Copy>(
             .collect()
     };
     counter.observe(0.0, ids_x(&sys));
-    let write_frames =
-        |sys: &CoupledSystem<M>, pf: &mut PvdSeries, ff: &mut VtkSeries| -> Result<()> {
-            write_particle_frame(&sys.dem, &out, pf)?;
-            ff.write_frame(&sys.fluid)
-                .with_context(|| format!("cannot write fluid frame in {}", out.display()))?;
-            Ok(())
-        };
+    let write_frames = |sys: &CoupledSystem<M>, pf: &mut PvdSeries, ff: &mut VtkSeries| {
+        write_coupled_frames(sys, &out, pf, ff)
+    };
     write_frames(&sys, &mut pframes, &mut fframes)?;
 
     while sys.step < stop_steps {
