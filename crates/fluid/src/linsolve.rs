@@ -424,6 +424,26 @@ pub fn bicgstab(
     Err(fail("BiCGStab", tol.max_iter, tol.tol, history))
 }
 
+/// The cells next to cell (i, j, k) of an n³ test grid across its six faces, in face order
+/// (−x, +x, −y, +y, −z, +z), those outside the grid left out; index i + n (j + n k).
+#[cfg(test)]
+fn grid_neighbours(n: usize, [i, j, k]: [usize; 3]) -> impl Iterator<Item = usize> {
+    const FACES: [[i64; 3]; 6] = [
+        [-1, 0, 0],
+        [1, 0, 0],
+        [0, -1, 0],
+        [0, 1, 0],
+        [0, 0, -1],
+        [0, 0, 1],
+    ];
+    let n = n as i64;
+    FACES.into_iter().filter_map(move |[di, dj, dk]| {
+        let (ii, jj, kk) = (i as i64 + di, j as i64 + dj, k as i64 + dk);
+        let inside = (0..n).contains(&ii) && (0..n).contains(&jj) && (0..n).contains(&kk);
+        inside.then(|| (ii + n * (jj + n * kk)) as usize)
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -436,28 +456,9 @@ mod tests {
                 for i in 0..n {
                     let id = i + n * (j + n * k);
                     a.diag[id] = 6.0;
-                    let mut q = 0;
-                    for (di, dj, dk) in [
-                        (-1i64, 0i64, 0i64),
-                        (1, 0, 0),
-                        (0, -1, 0),
-                        (0, 1, 0),
-                        (0, 0, -1),
-                        (0, 0, 1),
-                    ] {
-                        let (ii, jj, kk) = (i as i64 + di, j as i64 + dj, k as i64 + dk);
-                        if ii >= 0
-                            && jj >= 0
-                            && kk >= 0
-                            && ii < n as i64
-                            && jj < n as i64
-                            && kk < n as i64
-                        {
-                            a.nb[id][q] =
-                                (ii as usize + n * (jj as usize + n * kk as usize)) as u32;
-                            a.coef[id][q] = -1.0;
-                            q += 1;
-                        }
+                    for (q, nb) in grid_neighbours(n, [i, j, k]).enumerate() {
+                        a.nb[id][q] = nb as u32;
+                        a.coef[id][q] = -1.0;
                     }
                 }
             }
@@ -1044,30 +1045,11 @@ mod mg_tests {
                     let id = i + n * (j + n * k);
                     coords.push([i as u32, j as u32, k as u32]);
                     a.diag[id] = if i == 0 { 1.0 } else { 0.0 };
-                    let mut q = 0;
-                    for (di, dj, dk) in [
-                        (-1i64, 0i64, 0i64),
-                        (1, 0, 0),
-                        (0, -1, 0),
-                        (0, 1, 0),
-                        (0, 0, -1),
-                        (0, 0, 1),
-                    ] {
-                        let (ii, jj, kk) = (i as i64 + di, j as i64 + dj, k as i64 + dk);
-                        if ii >= 0
-                            && jj >= 0
-                            && kk >= 0
-                            && ii < n as i64
-                            && jj < n as i64
-                            && kk < n as i64
-                        {
-                            let nb = ii as usize + n * (jj as usize + n * kk as usize);
-                            let c = w(id.min(nb), id.max(nb));
-                            a.nb[id][q] = nb as u32;
-                            a.coef[id][q] = -c;
-                            a.diag[id] += c;
-                            q += 1;
-                        }
+                    for (q, nb) in grid_neighbours(n, [i, j, k]).enumerate() {
+                        let c = w(id.min(nb), id.max(nb));
+                        a.nb[id][q] = nb as u32;
+                        a.coef[id][q] = -c;
+                        a.diag[id] += c;
                     }
                 }
             }
@@ -1098,41 +1080,7 @@ mod mg_tests {
     fn multigrid_pcg_converges_in_few_iterations_independent_of_size() {
         let mut its = Vec::new();
         for n in [16usize, 32] {
-            let mut a = Stencil::new(n * n * n);
-            let mut coords = Vec::new();
-            for k in 0..n {
-                for j in 0..n {
-                    for i in 0..n {
-                        let id = i + n * (j + n * k);
-                        coords.push([i as u32, j as u32, k as u32]);
-                        a.diag[id] = if i == 0 { 1.0 } else { 0.0 }; // Dirichlet-ish at x = 0
-                        let mut q = 0;
-                        for (di, dj, dk) in [
-                            (-1i64, 0i64, 0i64),
-                            (1, 0, 0),
-                            (0, -1, 0),
-                            (0, 1, 0),
-                            (0, 0, -1),
-                            (0, 0, 1),
-                        ] {
-                            let (ii, jj, kk) = (i as i64 + di, j as i64 + dj, k as i64 + dk);
-                            if ii >= 0
-                                && jj >= 0
-                                && kk >= 0
-                                && ii < n as i64
-                                && jj < n as i64
-                                && kk < n as i64
-                            {
-                                a.nb[id][q] =
-                                    (ii as usize + n * (jj as usize + n * kk as usize)) as u32;
-                                a.coef[id][q] = -1.0;
-                                a.diag[id] += 1.0;
-                                q += 1;
-                            }
-                        }
-                    }
-                }
-            }
+            let (a, coords) = weighted(n, |_, _| 1.0);
             let xe: Vec<f64> = (0..a.len())
                 .map(|i| ((i * 7919) % 101) as f64 / 50.0 - 1.0)
                 .collect();
