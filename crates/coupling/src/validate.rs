@@ -385,18 +385,9 @@ fn guard<F: FnOnce() -> Result<Vec<Check>, CouplingError>>(id: &str, f: F) -> Ve
 
 /// V8: the Syamlal–O'Brien table of the targets file (V_r and C_d to 1e-4 relative).
 pub fn v8_checks() -> Vec<Check> {
-    let table: [(f64, f64, f64, f64); 7] = [
-        (1.0, 1.0, 1.0, 29.485),
-        (1.0, 100.0, 1.0, 1.2321),
-        (0.9, 10.0, 0.69732, 3.6006),
-        (0.8, 10.0, 0.50763, 2.9291),
-        (0.5, 10.0, 0.24937, 1.9265),
-        (0.48, 208.33, 0.30633, 0.6627),
-        (0.6, 50.0, 0.38262, 1.1023),
-    ];
     let mut worst_vr: f64 = 0.0;
     let mut worst_cd: f64 = 0.0;
-    for (phi, re, vr, cd) in table {
+    for (phi, re, vr, cd) in syamlal_obrien::V8_TABLE {
         let (v, c) = syamlal_obrien::vr_cd(phi, re);
         worst_vr = worst_vr.max((v / vr - 1.0).abs());
         // the table's C_d values carry 4–5 significant digits

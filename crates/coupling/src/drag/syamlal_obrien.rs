@@ -67,6 +67,18 @@ pub fn vr(phi_f: f64, re: f64) -> f64 {
     }
 }
 
+/// The V8 table of the validation targets: (φ_f, Re, V_r, C_d), the table's C_d with 4–5
+/// significant digits.
+pub const V8_TABLE: [(f64, f64, f64, f64); 7] = [
+    (1.0, 1.0, 1.0, 29.485),
+    (1.0, 100.0, 1.0, 1.2321),
+    (0.9, 10.0, 0.69732, 3.6006),
+    (0.8, 10.0, 0.50763, 2.9291),
+    (0.5, 10.0, 0.24937, 1.9265),
+    (0.48, 208.33, 0.30633, 0.6627),
+    (0.6, 50.0, 0.38262, 1.1023),
+];
+
 /// (V_r, C_d) at (φ_f, Re): the SPEC §3 / V8 check pair. C_d = (0.63 + 4.8 √(V_r/Re))² diverges
 /// as Re → 0 and is +∞ at Re = 0 exactly (use [`SyamlalObrien::coefficient`], which is finite).
 pub fn vr_cd(phi_f: f64, re: f64) -> (f64, f64) {
@@ -115,17 +127,7 @@ mod tests {
 
     #[test]
     fn syamlal_obrien_matches_v8_table_to_1e_4() {
-        // (φ_f, Re, V_r, C_d), validation-targets.md V8
-        let rows = [
-            (1.0, 1.0, 1.0, 29.485),
-            (1.0, 100.0, 1.0, 1.2321),
-            (0.9, 10.0, 0.69732, 3.6006),
-            (0.8, 10.0, 0.50763, 2.9291),
-            (0.5, 10.0, 0.24937, 1.9265),
-            (0.48, 208.33, 0.30633, 0.6627),
-            (0.6, 50.0, 0.38262, 1.1023),
-        ];
-        for (phi, re, v_expect, cd_expect) in rows {
+        for (phi, re, v_expect, cd_expect) in V8_TABLE {
             let (v, cd) = vr_cd(phi, re);
             assert!(
                 rel(v, v_expect) < 1e-4,
