@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
 use clap::{Args, Subcommand};
-use jamflow_sim::sweep::{self, Study, SweepOptions};
+use jamflow_sim::sweep::{self, Study, SweepOptions, TrialProgress};
 
 /// `jamflow sweep STUDY --out DIR [--jobs N] [--shard K/N] [--quiet]`,
 /// `jamflow sweep STUDY --emit-slurm [--shards N]`, `jamflow sweep merge DIR… --out DIR`.
@@ -35,7 +35,8 @@ pub struct SweepArgs {
     /// Number of shards of --emit-slurm.
     #[arg(long, default_value_t = 8)]
     pub shards: usize,
-    /// Print the trials (index, shard-free key) and exit.
+    /// Print the trials (index, shard-free key) and exit; where the --out folder holds some,
+    /// also where each stands (done: jammed or not and its wall clock; started; pending).
     #[arg(long)]
     pub list: bool,
 }
@@ -80,21 +81,7 @@ pub fn run(a: SweepArgs) -> Result<i32> {
         .out
         .unwrap_or_else(|| PathBuf::from("out").join(&study.name));
     if a.list {
-        use std::io::Write;
-        let mut o = std::io::stdout().lock();
-        let _ = writeln!(
-            o,
-            "# study {} ({} trials, id {})",
-            study.name,
-            study.trials.len(),
-            study.id
-        );
-        for t in &study.trials {
-            if writeln!(o, "{}\t{}", t.index, t.key).is_err() {
-                break; // closed pipe (| head)
-            }
-        }
-        return Ok(0);
+        return list(&study, &out);
     }
     if a.emit_slurm {
         if a.shards == 0 {
@@ -171,4 +158,55 @@ pub fn validate_study(dir: Option<&Path>) -> Result<Vec<jamflow_core::Check>> {
         "`jamflow validate study` needs the sweep folder: jamflow validate study DIR [--json]",
     )?;
     jamflow_sim::analysis::validate::validate_dir(dir)
+}
+
+/// `--list`: the trials in study order, with their progress in `out` where it has a sweep of the
+/// study (read only: a running sweep may hold the folder).
+fn list(study: &Study, out: &Path) -> Result<i32> {
+    use std::io::Write;
+    let (study, states, locked) = sweep::progress(study, out)?;
+    let mut o = std::io::stdout().lock();
+    let _ = writeln!(
+        o,
+        "# study {} ({} trials, id {})",
+        study.name,
+        study.trials.len(),
+        study.id
+    );
+    let (mut done, mut jammed, mut started, mut wall) = (0usize, 0usize, 0usize, 0.0f64);
+    for (t, s) in study.trials.iter().zip(&states) {
+        let state = match s {
+            TrialProgress::Recorded(r) => {
+                done += 1;
+                wall += r.wall_clock_s;
+                let j = r.value("jammed") == Some("true");
+                jammed += j as usize;
+                let outcome = match r.value("status") {
+                    Some("failed") => "failed",
+                    _ if j => "jammed",
+                    _ => "not jammed",
+                };
+                format!("done\t{outcome}\t{:.0} s", r.wall_clock_s)
+            }
+            TrialProgress::Started => {
+                started += 1;
+                if locked { "running" } else { "interrupted" }.to_string()
+            }
+            TrialProgress::Pending => "pending".to_string(),
+        };
+        if writeln!(o, "{}\t{}\t{state}", t.index, t.key).is_err() {
+            return Ok(0); // closed pipe (| head)
+        }
+    }
+    let _ = writeln!(
+        o,
+        "# {}: {done} of {} done ({jammed} jammed, {:.0} s of trial wall clock), {started} {}, {} pending{}",
+        out.display(),
+        study.trials.len(),
+        wall,
+        if locked { "running" } else { "interrupted" },
+        study.trials.len() - done - started,
+        if locked { "; a sweep is running in the folder" } else { "" }
+    );
+    Ok(0)
 }

@@ -111,8 +111,34 @@ fn sweep_kill_resume_and_shards_equal_the_uninterrupted_run() {
             assert_eq!(ref_rows.get(&k), Some(&r), "row {k} after the kill");
         }
     }
+    // --list reads the folder the kill left: the recorded trials done, the others interrupted or
+    // pending, no sweep running
+    let listing = |dir: &str| {
+        let o = sweep(&[s, "--out", dir, "--list"]);
+        ok(&o);
+        String::from_utf8_lossy(&o.stdout).to_string()
+    };
+    let l = listing(&kd);
+    let rows: Vec<&str> = l.lines().filter(|r| !r.starts_with('#')).collect();
+    assert_eq!(rows.len(), 4, "{l}");
+    assert_eq!(
+        rows.iter().filter(|r| r.contains("\tdone\t")).count(),
+        at_kill,
+        "{l}"
+    );
+    assert!(
+        rows.iter().all(|r| r.contains("\tdone\t")
+            || r.ends_with("\tinterrupted")
+            || r.ends_with("\tpending")),
+        "{l}"
+    );
+    assert!(
+        l.contains(&format!("{at_kill} of 4 done")) && !l.contains("a sweep is running"),
+        "{l}"
+    );
     let o = sweep(&[s, "--out", &kd, "--jobs", "2"]);
     ok(&o);
+    assert!(listing(&kd).contains("4 of 4 done"));
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains(&format!("{at_kill} already done")), "{err}");
     assert_eq!(compare_results(&table(&kdir), &reference), Ok(4));

@@ -472,3 +472,38 @@ fn run_batch(
         wall_clock_s: wall0.elapsed().as_secs_f64(),
     })
 }
+
+/// Where one trial of a sweep folder stands (`jamflow sweep STUDY --out DIR --list`).
+#[derive(Debug, Clone, PartialEq)]
+pub enum TrialProgress {
+    /// Recorded: in `results.csv`, with its record.
+    Recorded(Box<TrialRecord>),
+    /// Its folder exists but it has no record: running now, or interrupted (it runs again, from
+    /// the start, at the next sweep into the folder).
+    Started,
+    /// Not started.
+    Pending,
+}
+
+/// What a sweep folder holds of a study, read without touching it (no lock taken, nothing
+/// written): the study with the refinement rounds its records decide, each trial's progress in
+/// that study's order, and whether a live sweep holds the folder.
+pub fn progress(study: &Study, out: &Path) -> Result<(Study, Vec<TrialProgress>, bool)> {
+    let (records, _) = read_records(out)?;
+    let study = super::refine::expand(study, &records)?;
+    check_records(out, &Manifest::of(&study), &records)?;
+    let states = study
+        .trials
+        .iter()
+        .map(|t| match records.get(&t.key) {
+            Some(r) => TrialProgress::Recorded(Box::new(r.clone())),
+            None if out.join("trials").join(&t.stem).is_dir() => TrialProgress::Started,
+            None => TrialProgress::Pending,
+        })
+        .collect();
+    let locked = std::fs::read_to_string(out.join("sweep.lock"))
+        .ok()
+        .and_then(|t| t.trim().parse::<u32>().ok())
+        .is_some_and(|pid| process_alive(pid) == Some(true));
+    Ok((study, states, locked))
+}

@@ -176,6 +176,15 @@ pub struct TrialRecord {
 }
 
 impl TrialRecord {
+    /// The record's value of summary column `column` (as in `results.csv`), if it has one.
+    pub fn value(&self, column: &str) -> Option<&str> {
+        self.columns
+            .iter()
+            .position(|c| c == column)
+            .and_then(|i| self.values.get(i))
+            .map(String::as_str)
+    }
+
     /// Everything of the record that must be equal for two runs of the same trial: all but the
     /// wall clock and the build that ran it (`jamflow_version`), so that shards run by two
     /// builds merge when the builds gave the trial the same results.
