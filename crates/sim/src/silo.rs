@@ -18,7 +18,7 @@ use jamflow_io::vtk::PvdSeries;
 use jamflow_io::SiloCase;
 use serde::Serialize;
 
-use crate::run::{write_particle_frame, RunOptions, RunOutcome};
+use crate::run::{write_particle_frame, RunOptions, RunOutcome, StepSchedule};
 use crate::setup::{build, AnyModel};
 use crate::silo_fill::{fill_cylinder, FillRegion};
 
@@ -227,12 +227,6 @@ fn run_generic<M: ContactModel + Copy>(
     let dt = built.params.dt;
     let mut w = DemWorld::new(built.params.clone(), model, built.particles, threads);
 
-    let check_steps = ((s.check_interval / dt).round() as u64).max(1);
-    let frame_steps = if case.output.frame_interval > 0.0 {
-        ((case.output.frame_interval / dt).round() as u64).max(1)
-    } else {
-        u64::MAX
-    };
     let planned = s.settle_max_time + s.max_discharge_time + s.quiet_window;
     let t_limit = if case.run.duration > 0.0 {
         case.run.duration
@@ -240,9 +234,12 @@ fn run_generic<M: ContactModel + Copy>(
         planned
     };
     let t_limit = opts.stop_at.map_or(t_limit, |x| x.min(t_limit));
+    let schedule = StepSchedule::new(t_limit, dt, None);
+    let check_steps = schedule.every(s.check_interval, 1); // check_interval > 0 (validated)
+    let frame_steps = schedule.every(case.output.frame_interval, u64::MAX);
     let pb = crate::run::progress_bar(
         opts.quiet,
-        (t_limit / dt).round() as u64,
+        schedule.total,
         "{spinner} [{elapsed_precise}] {bar:30} {msg}  ETA {eta}",
     );
     let mut frames = PvdSeries::default();
