@@ -44,6 +44,19 @@ pub struct Boundary {
     pub reason: String,
 }
 
+impl Boundary {
+    /// No tested point with trials: nothing to bracket.
+    fn untested() -> Self {
+        Boundary {
+            value: None,
+            bracket_lo: None,
+            bracket_hi: None,
+            decided: false,
+            reason: "no tested point with trials".into(),
+        }
+    }
+}
+
 fn sorted(points: &[BinomialPoint]) -> Vec<BinomialPoint> {
     let mut v: Vec<BinomialPoint> = points.iter().copied().filter(|p| p.n > 0).collect();
     v.sort_by(|a, b| a.x.total_cmp(&b.x));
@@ -59,13 +72,7 @@ pub fn lower_run(
 ) -> Boundary {
     let v = sorted(points);
     if v.is_empty() {
-        return Boundary {
-            value: None,
-            bracket_lo: None,
-            bracket_hi: None,
-            decided: false,
-            reason: "no tested point with trials".into(),
-        };
+        return Boundary::untested();
     }
     let run = v.iter().take_while(|p| pred(p)).count();
     if run == 0 {
@@ -104,13 +111,7 @@ pub fn upper_run(
 ) -> Boundary {
     let v = sorted(points);
     if v.is_empty() {
-        return Boundary {
-            value: None,
-            bracket_lo: None,
-            bracket_hi: None,
-            decided: false,
-            reason: "no tested point with trials".into(),
-        };
+        return Boundary::untested();
     }
     let run = v.iter().rev().take_while(|p| pred(p)).count();
     let n = v.len();
