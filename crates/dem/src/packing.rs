@@ -521,6 +521,24 @@ struct RelaxOutcome {
     max_ov: f64,
 }
 
+/// Overlap ov = sum − |d| and unit normal d/|d| of two spheres whose centres are `d` apart and
+/// whose (scaled) radii add to `sum`, if they overlap; the normal is +x for coincident centres.
+#[inline(always)]
+fn overlap_normal(d: &[f64; 3], sum: f64) -> Option<(f64, [f64; 3])> {
+    let d2 = dot(d, d);
+    if d2 < sum * sum {
+        let dist = d2.sqrt();
+        let nrm = if dist > 1e-12 * sum {
+            [d[0] / dist, d[1] / dist, d[2] / dist]
+        } else {
+            [1.0, 0.0, 0.0]
+        };
+        Some((sum - dist, nrm))
+    } else {
+        None
+    }
+}
+
 impl<'a> System<'a> {
     fn new(geom: Geom, radii: &'a [f64], obstacles: &[([f64; 3], f64)]) -> Self {
         let r_max = radii.iter().cloned().fold(0.0, f64::max);
@@ -716,15 +734,7 @@ impl<'a> System<'a> {
             geom.min_image(&mut d);
             let (ri, rj) = (self.radii[i], self.radii[j]);
             let sum = s * (ri + rj);
-            let d2 = dot(&d, &d);
-            if d2 < sum * sum {
-                let dist = d2.sqrt();
-                let ov = sum - dist;
-                let nrm = if dist > 1e-12 * sum {
-                    [d[0] / dist, d[1] / dist, d[2] / dist]
-                } else {
-                    [1.0, 0.0, 0.0]
-                };
+            if let Some((ov, nrm)) = overlap_normal(&d, sum) {
                 for a in 0..3 {
                     f[i][a] -= ov * nrm[a];
                     f[j][a] += ov * nrm[a];
@@ -742,15 +752,7 @@ impl<'a> System<'a> {
             geom.min_image(&mut d);
             let ri = s * self.radii[i];
             let sum = ri + or;
-            let d2 = dot(&d, &d);
-            if d2 < sum * sum {
-                let dist = d2.sqrt();
-                let ov = sum - dist;
-                let nrm = if dist > 1e-12 * sum {
-                    [d[0] / dist, d[1] / dist, d[2] / dist]
-                } else {
-                    [1.0, 0.0, 0.0]
-                };
+            if let Some((ov, nrm)) = overlap_normal(&d, sum) {
                 for a in 0..3 {
                     f[i][a] -= ov * nrm[a];
                 }
