@@ -81,7 +81,7 @@ pub fn run(a: SweepArgs) -> Result<i32> {
         .out
         .unwrap_or_else(|| PathBuf::from("out").join(&study.name));
     if a.list {
-        return list(&study, &out);
+        return list(&study, &out, a.jobs);
     }
     if a.emit_slurm {
         if a.shards == 0 {
@@ -162,7 +162,7 @@ pub fn validate_study(dir: Option<&Path>) -> Result<Vec<jamflow_core::Check>> {
 
 /// `--list`: the trials in study order, with their progress in `out` where it has a sweep of the
 /// study (read only: a running sweep may hold the folder).
-fn list(study: &Study, out: &Path) -> Result<i32> {
+fn list(study: &Study, out: &Path, jobs: Option<usize>) -> Result<i32> {
     use std::io::Write;
     let (study, states, locked) = sweep::progress(study, out)?;
     let mut o = std::io::stdout().lock();
@@ -208,5 +208,27 @@ fn list(study: &Study, out: &Path) -> Result<i32> {
         study.trials.len() - done - started,
         if locked { "; a sweep is running in the folder" } else { "" }
     );
+    let left = sweep::remaining(&study, &states);
+    if left.trials > 0 {
+        let jobs = jobs
+            .filter(|&j| j > 0)
+            .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+        let h = |s: f64| s / 3600.0;
+        let est = |what: &str, s: Option<f64>| match s {
+            Some(s) => format!(
+                "{what} ≈ {:.2} h of trial wall clock ({:.2} h at {jobs} jobs)",
+                h(s),
+                h(s) / jobs.min(left.trials) as f64
+            ),
+            None => format!("{what}: no finished trial to scale from"),
+        };
+        let _ = writeln!(
+            o,
+            "# left, {} trials: {}; {}",
+            left.trials,
+            est("at the finished trials' pace", left.pace_s),
+            est("if every one runs its whole T_obs", left.whole_s)
+        );
+    }
     Ok(0)
 }

@@ -20,7 +20,9 @@ pub mod study;
 pub mod table;
 pub mod validate;
 
-pub use engine::{progress, run_sweep, SweepOptions, SweepReport, TrialProgress};
+pub use engine::{
+    progress, remaining, run_sweep, Remaining, SweepOptions, SweepReport, TrialProgress,
+};
 pub use study::{parse_shard, Axis, CaseKind, Keep, Shard, Study, Trial};
 pub use table::{compare_results, merge, Manifest, MergeReport, TrialRecord};
 

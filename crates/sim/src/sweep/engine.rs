@@ -507,3 +507,109 @@ pub fn progress(study: &Study, out: &Path) -> Result<(Study, Vec<TrialProgress>,
         .is_some_and(|pid| process_alive(pid) == Some(true));
     Ok((study, states, locked))
 }
+
+/// What is left of a sweep folder's trials (the started and pending ones), in trial wall-clock
+/// seconds — one core each, so divide by the jobs for the sweep's wall clock — projected from the
+/// finished trials with [`estimated_cost`] as the unit: a remaining trial is taken to cost its
+/// estimated cost times the finished trials' wall clock per unit of it. A started trial counts
+/// whole.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Remaining {
+    /// Started and pending trials.
+    pub trials: usize,
+    /// If every remaining trial runs its whole observation time: the rate of the finished trials
+    /// that did (not jammed, not failed). None before one has finished.
+    pub whole_s: Option<f64>,
+    /// At the rate of all finished trials (those that jammed stopped early), so as if the rest
+    /// jam as the finished ones did. None before one has finished.
+    pub pace_s: Option<f64>,
+}
+
+/// [`Remaining`] of `study`'s trials in the progress `states` (of [`progress`], same order).
+pub fn remaining(study: &Study, states: &[TrialProgress]) -> Remaining {
+    let (mut left, mut n) = (0.0, 0usize);
+    let (mut wall_all, mut cost_all, mut wall_whole, mut cost_whole) = (0.0, 0.0, 0.0, 0.0);
+    for (t, s) in study.trials.iter().zip(states) {
+        let c = estimated_cost(t);
+        match s {
+            TrialProgress::Recorded(r) => {
+                if r.value("status") == Some("failed") {
+                    continue;
+                }
+                wall_all += r.wall_clock_s;
+                cost_all += c;
+                if r.value("jammed") != Some("true") {
+                    wall_whole += r.wall_clock_s;
+                    cost_whole += c;
+                }
+            }
+            TrialProgress::Started | TrialProgress::Pending => {
+                left += c;
+                n += 1;
+            }
+        }
+    }
+    let rate = |w: f64, c: f64| (c > 0.0).then(|| left * w / c);
+    Remaining {
+        trials: n,
+        whole_s: rate(wall_whole, cost_whole),
+        pace_s: rate(wall_all, cost_all),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sweep::validate::{scratch, MICRO_STUDY};
+
+    fn record(t: &Trial, jammed: bool, wall: f64) -> TrialProgress {
+        TrialProgress::Recorded(Box::new(TrialRecord {
+            format: FORMAT,
+            study: "micro".into(),
+            key: t.key.clone(),
+            stem: t.stem.clone(),
+            seed: t.seed,
+            point: Vec::new(),
+            case_hash: String::new(),
+            jamflow_version: String::new(),
+            columns: vec!["status".into(), "jammed".into()],
+            values: vec!["ok".into(), jammed.to_string()],
+            wall_clock_s: wall,
+        }))
+    }
+
+    #[test]
+    fn remaining_time_scales_the_finished_trials_rate_by_the_estimated_cost() {
+        let (dir, file) = scratch("remaining", MICRO_STUDY).unwrap();
+        let study = Study::load(&file).unwrap();
+        let c: Vec<f64> = study.trials.iter().map(estimated_cost).collect();
+        assert!(c.iter().all(|&x| x > 0.0), "{c:?}");
+        let t = &study.trials;
+        // nothing finished: no rate yet
+        let none = remaining(&study, &vec![TrialProgress::Pending; 4]);
+        assert_eq!((none.trials, none.whole_s, none.pace_s), (4, None, None));
+        // trial 0 ran its whole T_obs in 10 s, trial 1 jammed after 2 s; 2 running, 3 pending
+        let states = vec![
+            record(&t[0], false, 10.0),
+            record(&t[1], true, 2.0),
+            TrialProgress::Started,
+            TrialProgress::Pending,
+        ];
+        let r = remaining(&study, &states);
+        let left = c[2] + c[3];
+        assert_eq!(r.trials, 2);
+        assert!((r.whole_s.unwrap() - left * 10.0 / c[0]).abs() <= 1e-9 * r.whole_s.unwrap());
+        assert!(
+            (r.pace_s.unwrap() - left * 12.0 / (c[0] + c[1])).abs() <= 1e-9 * r.pace_s.unwrap()
+        );
+        // only jammed trials finished: no whole-T_obs rate
+        let states = vec![
+            record(&t[0], true, 1.0),
+            TrialProgress::Pending,
+            TrialProgress::Pending,
+            TrialProgress::Pending,
+        ];
+        assert_eq!(remaining(&study, &states).whole_s, None);
+        let _ = std::fs::remove_dir_all(dir);
+    }
+}
