@@ -682,7 +682,10 @@ pub fn fig17_arch_vs_ub(d: &StudyFigureData) -> Built {
     let id = "fig17";
     let mut rows: Vec<_> = d.arch.iter().filter(|a| a.a.mean.is_finite()).collect();
     if rows.is_empty() {
-        return Err(not_drawn(id, "no arch fits"));
+        return Err(not_drawn(
+            id,
+            "no arch fits at two or more U_b for one point (A vs U_b needs a U_b axis)",
+        ));
     }
     rows.sort_by(|a, b| a.ub.total_cmp(&b.ub));
     let s = Series::new(
