@@ -1075,4 +1075,43 @@ jam.quiet_window = 0.1
             assert!(e.contains(want), "{want:?} not in: {e}");
         }
     }
+
+    /// Every study file in `studies/` loads (so every trial case of it parses and passes the
+    /// load-time checks) with the trial count that docs/sweeps.md gives it.
+    #[test]
+    fn every_bundled_study_loads_with_its_documented_trial_count() {
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../studies");
+        let expected: BTreeMap<&str, usize> = [
+            ("smoke", 6),
+            ("case1_reduced", 90),
+            ("case1_r32_queued", 6),
+            ("case2_reduced", 60),
+            ("case2_phi040", 9),
+            ("silo", 35),
+            ("silo_smoke", 2),
+            ("case1", 960),
+            ("case1_capacity", 80),
+            ("case2", 480),
+        ]
+        .into_iter()
+        .collect();
+        let mut seen = Vec::new();
+        for e in std::fs::read_dir(&dir).unwrap() {
+            let path = e.unwrap().path();
+            if path.extension().and_then(|x| x.to_str()) != Some("toml") {
+                continue;
+            }
+            let stem = path.file_stem().unwrap().to_str().unwrap().to_string();
+            let study = Study::load(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+            let want = expected.get(stem.as_str()).unwrap_or_else(|| {
+                panic!("studies/{stem}.toml is not in this test's (and docs/sweeps.md's) table")
+            });
+            assert_eq!(study.trials.len(), *want, "studies/{stem}.toml");
+            seen.push(stem);
+        }
+        seen.sort();
+        let mut all: Vec<String> = expected.keys().map(|k| k.to_string()).collect();
+        all.sort();
+        assert_eq!(seen, all, "a study of the table is missing from studies/");
+    }
 }
