@@ -35,8 +35,9 @@ pub struct SweepArgs {
     /// Number of shards of --emit-slurm.
     #[arg(long, default_value_t = 8)]
     pub shards: usize,
-    /// Print the trials (index, shard-free key) and exit; where the --out folder holds some,
-    /// also where each stands (done: jammed or not and its wall clock; started; pending).
+    /// Print the trials (index, shard-free key) and exit, with where each stands in the --out
+    /// folder (done: jammed or not and its wall clock; running; interrupted; pending) and an
+    /// estimate of what is left.
     #[arg(long)]
     pub list: bool,
 }
@@ -179,12 +180,13 @@ fn list(study: &Study, out: &Path, jobs: Option<usize>) -> Result<i32> {
             TrialProgress::Recorded(r) => {
                 done += 1;
                 wall += r.wall_clock_s;
-                let j = r.value("jammed") == Some("true");
-                jammed += j as usize;
-                let outcome = match r.value("status") {
-                    Some("failed") => "failed",
-                    _ if j => "jammed",
-                    _ => "not jammed",
+                jammed += r.jammed() as usize;
+                let outcome = if r.failed() {
+                    "failed"
+                } else if r.jammed() {
+                    "jammed"
+                } else {
+                    "not jammed"
                 };
                 format!("done\t{outcome}\t{:.0} s", r.wall_clock_s)
             }

@@ -78,20 +78,24 @@ fn process_alive(pid: u32) -> Option<bool> {
 }
 
 impl Lock {
+    /// The pid in `dir`'s lock file if that process is alive.
+    fn live_holder(dir: &Path) -> Option<u32> {
+        std::fs::read_to_string(dir.join("sweep.lock"))
+            .ok()
+            .and_then(|t| t.trim().parse::<u32>().ok())
+            .filter(|&pid| process_alive(pid) == Some(true))
+    }
+
     fn take(dir: &Path) -> Result<Lock> {
         let p = dir.join("sweep.lock");
         let me = std::process::id();
-        if let Ok(t) = std::fs::read_to_string(&p) {
-            if let Ok(pid) = t.trim().parse::<u32>() {
-                if pid != me && process_alive(pid) == Some(true) {
-                    bail!(
-                        "{}: another sweep (pid {pid}) is running in this folder; run shards in \
-                         separate folders and merge them (remove {} if that process is not a sweep)",
-                        dir.display(),
-                        p.display()
-                    );
-                }
-            }
+        if let Some(pid) = Self::live_holder(dir).filter(|&pid| pid != me) {
+            bail!(
+                "{}: another sweep (pid {pid}) is running in this folder; run shards in \
+                 separate folders and merge them (remove {} if that process is not a sweep)",
+                dir.display(),
+                p.display()
+            );
         }
         atomic_write(&p, format!("{me}\n").as_bytes())
             .with_context(|| format!("cannot write {}", p.display()))?;
@@ -454,11 +458,7 @@ fn run_batch(
     write_results(&opts.out, &m, &records)?;
     let failed_status = selected
         .iter()
-        .filter(|t| {
-            records
-                .get(&t.key)
-                .is_some_and(|r| r.values.first().map(String::as_str) == Some("failed"))
-        })
+        .filter(|t| records.get(&t.key).is_some_and(|r| r.failed()))
         .count();
     Ok(SweepReport {
         study: study.name.clone(),
@@ -501,11 +501,7 @@ pub fn progress(study: &Study, out: &Path) -> Result<(Study, Vec<TrialProgress>,
             None => TrialProgress::Pending,
         })
         .collect();
-    let locked = std::fs::read_to_string(out.join("sweep.lock"))
-        .ok()
-        .and_then(|t| t.trim().parse::<u32>().ok())
-        .is_some_and(|pid| process_alive(pid) == Some(true));
-    Ok((study, states, locked))
+    Ok((study, states, Lock::live_holder(out).is_some()))
 }
 
 /// What is left of a sweep folder's trials (the started and pending ones), in trial wall-clock
@@ -533,12 +529,12 @@ pub fn remaining(study: &Study, states: &[TrialProgress]) -> Remaining {
         let c = estimated_cost(t);
         match s {
             TrialProgress::Recorded(r) => {
-                if r.value("status") == Some("failed") {
+                if r.failed() {
                     continue;
                 }
                 wall_all += r.wall_clock_s;
                 cost_all += c;
-                if r.value("jammed") != Some("true") {
+                if !r.jammed() {
                     wall_whole += r.wall_clock_s;
                     cost_whole += c;
                 }

@@ -175,13 +175,6 @@ struct PointTally {
     completed: u64,
 }
 
-fn column(rec: &TrialRecord, name: &str) -> Option<String> {
-    rec.columns
-        .iter()
-        .position(|c| c == name)
-        .and_then(|i| rec.values.get(i).cloned())
-}
-
 fn tally(s: &Study, records: &BTreeMap<String, TrialRecord>) -> Vec<PointTally> {
     let mut order: Vec<Vec<String>> = Vec::new();
     let mut by: BTreeMap<Vec<String>, PointTally> = BTreeMap::new();
@@ -197,9 +190,9 @@ fn tally(s: &Study, records: &BTreeMap<String, TrialRecord>) -> Vec<PointTally> 
         });
         e.max_seed = e.max_seed.max(t.seed);
         if let Some(rec) = records.get(&t.key) {
-            if column(rec, "status").as_deref() == Some("completed") {
+            if rec.value("status") == Some("completed") {
                 e.completed += 1;
-                if column(rec, "jammed").as_deref() == Some("true") {
+                if rec.jammed() {
                     e.jammed += 1;
                 }
             }

@@ -185,6 +185,16 @@ impl TrialRecord {
             .map(String::as_str)
     }
 
+    /// Status "failed": an unstable run, recorded, left out of the statistics.
+    pub fn failed(&self) -> bool {
+        self.value("status") == Some("failed")
+    }
+
+    /// The trial jammed (`jammed` is `true`).
+    pub fn jammed(&self) -> bool {
+        self.value("jammed") == Some("true")
+    }
+
     /// Everything of the record that must be equal for two runs of the same trial: all but the
     /// wall clock and the build that ran it (`jamflow_version`), so that shards run by two
     /// builds merge when the builds gave the trial the same results.
