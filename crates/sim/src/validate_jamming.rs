@@ -33,6 +33,9 @@ gamma_n = 99200.0
 gamma_t = 49600.0
 mu = 0.4
 damping = "gamma"
+
+[coupling]
+smooth_fluid_velocity = false  # as the bundled trial cases (docs/jamming.md, "U_f smoothing")
 "#;
 
 /// A trial case from the template.
@@ -105,48 +108,38 @@ pub fn bad_case_checks() -> Vec<Check> {
     .with_note(seen.join(" | "))]
 }
 
-/// V20 (and particle count): free-flowing φ0 = 0.05, d = 1 mm, one T_journey at U_b. With
-/// `unsmoothed`, the same run with `coupling.smooth_fluid_velocity = false` (id suffix
-/// `-unsmoothed`), which separates the smoothing bias from the particles' lag.
-fn v20(dir: &Path, ub: f64, tol: f64, threads: usize, quick: bool, unsmoothed: bool) -> Vec<Check> {
-    let id = if unsmoothed {
-        format!("V20-u{ub:.1}-unsmoothed")
-    } else {
-        format!("V20-u{ub:.1}")
-    };
+/// V20 (and particle count): free-flowing φ0 = 0.05, d = 1 mm, one T_journey at U_b, with the
+/// trial cases' coupling (the fluid velocity unsmoothed).
+fn v20(dir: &Path, ub: f64, tol: f64, threads: usize, quick: bool) -> Vec<Check> {
+    let id = format!("V20-u{ub:.1}");
     guard(&id, || {
         let mut tc = template();
-        if unsmoothed {
-            let mut c = tc.coupling.clone().unwrap_or_default();
-            c.smooth_fluid_velocity = false;
-            tc.coupling = Some(c);
-        }
         tc.trial.ub = ub;
         tc.trial.phi0 = 0.05;
         tc.trial.stop = StopRule::Observation;
         tc.trial.observation = if quick { 0.6 } else { 1.0 };
-        let s = run_into(&tc, dir, &format!("v20_u{ub}_{unsmoothed}"), threads)?;
+        let s = run_into(&tc, dir, &format!("v20_u{ub}"), threads)?;
         let up = num(&s, "probe_mean_particle_u_m_s");
         let uf = num(&s, "probe_mean_fluid_u_m_s");
         let seen = num(&s, "probe_mean_fluid_u_seen_m_s");
         let mut out = vec![Check::numeric(
             &id,
-            if unsmoothed {
-                "mean solid x-velocity / local fluid x-velocity at x = 45 mm (free flow, φ0 = 0.05, d = 1 mm), smooth_fluid_velocity = false"
-            } else {
-                "mean solid x-velocity / local fluid x-velocity at x = 45 mm (free flow, φ0 = 0.05, d = 1 mm)"
-            },
+            "mean solid x-velocity / local fluid x-velocity at x = 45 mm (free flow, φ0 = 0.05, d = 1 mm)",
             1.0,
             up / uf,
             tol,
         )
         .with_note(format!(
             "U_b = {ub} m/s, {} probe samples, particles {up:.4} m/s, fluid at their host cells {uf:.4} m/s; \
-             the smoothed fluid velocity the particles see (smooth_fluid_velocity, b = 2 d across a 7.2 mm duct) {seen:.4} m/s \
-             (particles / seen {:.3}); {:.2} T_journey, jammed: {}",
-            s["probe_samples"], up / seen, num(&s, "t_star_end"), s["jammed"]
+             the fluid velocity the particles see {seen:.4} m/s (particles / seen {:.3}; \
+             smooth_fluid_velocity = {}); {:.2} T_journey, jammed: {}",
+            s["probe_samples"],
+            up / seen,
+            tc.coupling.clone().unwrap_or_default().smooth_fluid_velocity,
+            num(&s, "t_star_end"),
+            s["jammed"]
         ))];
-        if (ub - 0.1).abs() < 1e-9 && !unsmoothed {
+        if (ub - 0.1).abs() < 1e-9 {
             let conserved = s["particle_count_conserved"].as_bool() == Some(true);
             let inside = s["particles_inside_lining_max"]
                 .as_u64()
@@ -311,9 +304,8 @@ pub fn checks(quick: bool, threads: usize) -> Vec<Check> {
         std::env::temp_dir().join(format!("jamflow-validate-jamming-{}", std::process::id()));
     let _ = std::fs::create_dir_all(&dir);
     let mut out = bad_case_checks();
-    out.extend(v20(&dir, 0.1, 0.10, threads, quick, false));
-    out.extend(v20(&dir, 0.2, 0.15, threads, quick, false));
-    out.extend(v20(&dir, 0.1, 0.10, threads, quick, true));
+    out.extend(v20(&dir, 0.1, 0.10, threads, quick));
+    out.extend(v20(&dir, 0.2, 0.15, threads, quick));
     out.extend(v21(&dir, threads, quick));
     let speeds: &[f64] = if quick { &[0.1] } else { &[0.1, 0.2, 0.3] };
     for &ub in speeds {
