@@ -221,10 +221,12 @@ fn cell(v: Option<&Value>) -> String {
 }
 
 /// Keys of `summary.json` that differ between runs of the same trial (timings), name the
-/// folder it ran in or name the build (`jamflow_version`, which carries the git commit: two
-/// builds that give the same trial the same results give it the same hash); left out of
-/// `result_hash`.
-pub const VOLATILE_SUMMARY_KEYS: [&str; 7] = [
+/// folder it ran in, name the build (`jamflow_version`, which carries the git commit: two
+/// builds that give the same trial the same results give it the same hash) or name the study
+/// (`case`, the run name `<study>:<key>`, and `case_hash`, the hash of a case text that holds
+/// that name: the same trial run by two studies gives the same results under two names); left
+/// out of `result_hash`.
+pub const VOLATILE_SUMMARY_KEYS: [&str; 9] = [
     "wall_clock_s",
     "jamflow_version",
     "dem_s",
@@ -232,6 +234,8 @@ pub const VOLATILE_SUMMARY_KEYS: [&str; 7] = [
     "coupling_s",
     "particle_steps_per_s",
     "case_file",
+    "case",
+    "case_hash",
 ];
 
 /// Hash of a trial's summary less the volatile keys.
@@ -716,6 +720,9 @@ mod tests {
         t["wall_clock_s"] = serde_json::json!(12.5);
         t["case_file"] = serde_json::json!("elsewhere/case.toml");
         t["jamflow_version"] = serde_json::json!("0.1.0+0123456789ab");
+        // the same trial run by another study: another run name, so another case hash
+        t["case"] = serde_json::json!("another_study:phi0=0.1;seed=3");
+        t["case_hash"] = serde_json::json!("0123456789abcdef");
         assert_eq!(result_hash(&t), result_hash(&s));
         t["n_p"] = serde_json::json!(10);
         assert_ne!(result_hash(&t), result_hash(&s));
