@@ -1,7 +1,8 @@
 //! `jamflow sweep` end to end through the real binary: a 4-trial micro study run uninterrupted,
 //! killed with SIGKILL mid-run and resumed, and run as 2 shards merged — the tables must agree
 //! on every column but the wall clock, each trial exactly once. Plus study-file errors, the
-//! refusals (another study in the same folder, merging different studies) and --emit-slurm.
+//! refusals (another study in the same folder, merging different studies), --emit-slurm, and
+//! the result hash of the same trials under two study names.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
@@ -331,5 +332,45 @@ fn sweep_refine_round_runs_after_the_studys_own_trials_and_resume_adds_nothing()
     ok(&sweep(&[s, "--out", m.to_str().unwrap(), "--quiet"]));
     assert_eq!(records(&m), 5);
     compare_results(&first, &table(&m)).unwrap();
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+/// The same trials run by two studies of different names: the run name in each trial's case
+/// carries the study name, so the case hashes differ, while the results and their `result_hash`
+/// are the same.
+#[test]
+fn the_same_trials_under_another_study_name_have_the_same_result_hash() {
+    let renamed = MICRO_STUDY.replacen("name = \"micro\"", "name = \"micro_renamed\"", 1);
+    assert_ne!(renamed, MICRO_STUDY);
+    let (d, a) = scratch("hash_a", MICRO_STUDY);
+    let b = d.join("studies/renamed.toml");
+    std::fs::write(&b, &renamed).unwrap();
+    let (oa, ob) = (d.join("a"), d.join("b"));
+    for (s, o) in [(&a, &oa), (&b, &ob)] {
+        ok(&sweep(&[
+            s.to_str().unwrap(),
+            "--out",
+            o.to_str().unwrap(),
+            "--jobs",
+            "2",
+            "--quiet",
+        ]));
+    }
+    let (ha, ra) = read_results(&table(&oa)).unwrap();
+    let (hb, rb) = read_results(&table(&ob)).unwrap();
+    assert_eq!(ha, hb);
+    let col = |n: &str| ha.iter().position(|h| h == n).unwrap();
+    let (rh, ch) = (col("result_hash"), col("case_hash"));
+    assert_eq!(ra.len(), 4);
+    for (k, row) in &ra {
+        let other = &rb[k];
+        assert_eq!(row[rh], other[rh], "result_hash of {k}");
+        assert_ne!(row[ch], other[ch], "case_hash of {k}");
+        for (i, (x, y)) in row.iter().zip(other).enumerate() {
+            if i != ch {
+                assert_eq!(x, y, "column {} of {k}", ha[i]);
+            }
+        }
+    }
     let _ = std::fs::remove_dir_all(&d);
 }
