@@ -135,7 +135,12 @@ fn v20(dir: &Path, ub: f64, tol: f64, threads: usize, quick: bool) -> Vec<Check>
              smooth_fluid_velocity = {}); {:.2} T_journey, jammed: {}",
             s["probe_samples"],
             up / seen,
-            tc.coupling.clone().unwrap_or_default().smooth_fluid_velocity,
+            tc.coupling
+                .as_ref()
+                .map_or_else(
+                    || jamflow_coupling::CouplingConfig::default().smooth_fluid_velocity,
+                    |c| c.smooth_fluid_velocity,
+                ),
             num(&s, "t_star_end"),
             s["jammed"]
         ))];
