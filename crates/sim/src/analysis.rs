@@ -151,7 +151,8 @@ pub struct GroupStats {
     /// Firth logistic fit of P_jam(φ0); None with `logistic_error` when it cannot be fitted.
     pub logistic: Option<LogisticFit>,
     pub logistic_error: Option<String>,
-    /// φ0 where the fitted P_jam = 0.05 and 0.95.
+    /// φ0 where the fitted P_jam = 0.05 and 0.95 ([`fit_x_at`]: none where the fitted curve is
+    /// flat or falls, or puts them outside 0 … 0.74 or with an interval wider than that).
     pub fit_phi_threshold: Option<XAtP>,
     pub fit_phi_critical: Option<XAtP>,
     pub rate_max: Option<RateMax>,
@@ -259,7 +260,7 @@ pub struct SiloGroup {
     pub r_none_jam: Boundary,
     pub logistic: Option<LogisticFit>,
     pub logistic_error: Option<String>,
-    /// R at the fitted P_jam = 0.5.
+    /// R at the fitted P_jam = 0.5 ([`fit_x_at`]: the fitted P_jam falls with R, R > 1).
     pub r_half: Option<XAtP>,
 }
 
@@ -414,6 +415,25 @@ fn logistic_of(bp: &[BinomialPoint], x_name: &str) -> (Option<LogisticFit>, Opti
         Ok(f) => (Some(f), None),
         Err(e) => (None, Some(e.to_string())),
     }
+}
+
+/// Solid fractions a fitted φ_threshold / φ_critical may take: no packing of spheres holds more
+/// than the densest, π/(3√2) ≈ 0.7405.
+const PHI0_ADMISSIBLE: (f64, f64) = (0.0, std::f64::consts::PI / (3.0 * std::f64::consts::SQRT_2));
+
+/// The x where the fitted curve `f` has probability `p`, when that says something: the curve
+/// runs the expected way (`rising`: P grows with x, as P_jam with φ0; else it falls, as P_jam
+/// with R in the silo), x lies in `admissible` and its 95 % interval is narrower than that range.
+/// A flat fit (P_jam the same at every tested point) has β1 ≈ 0 and puts x_p anywhere, e.g.
+/// φ0 = −5e14 ± 2e30: that is no estimate of a boundary, so none is given.
+pub fn fit_x_at(f: &LogisticFit, p: f64, rising: bool, admissible: (f64, f64)) -> Option<XAtP> {
+    if (f.beta1 > 0.0) != rising || f.beta1 == 0.0 {
+        return None;
+    }
+    let x = f.x_at(p)?;
+    let (lo, hi) = admissible;
+    let ok = x.x >= lo && x.x <= hi && x.se.is_finite() && (x.hi - x.lo) < hi - lo;
+    ok.then_some(x)
 }
 
 fn read_stress(path: &Path) -> Result<Vec<[f64; 3]>> {
@@ -719,8 +739,8 @@ pub fn analyse(dir: &Path) -> Result<StudyAnalysis> {
             d_m: first_common(ps.iter().map(|&p| points[p].d_m)),
             phi0: ps.iter().filter_map(|&p| points[p].phi0).collect(),
             points: ps,
-            fit_phi_threshold: logistic.and_then(|f| f.x_at(0.05)),
-            fit_phi_critical: logistic.and_then(|f| f.x_at(0.95)),
+            fit_phi_threshold: logistic.and_then(|f| fit_x_at(&f, 0.05, true, PHI0_ADMISSIBLE)),
+            fit_phi_critical: logistic.and_then(|f| fit_x_at(&f, 0.95, true, PHI0_ADMISSIBLE)),
             zones,
             logistic,
             logistic_error,
@@ -976,7 +996,7 @@ pub fn analyse(dir: &Path) -> Result<StudyAnalysis> {
                 points: ps,
                 r_all_jam: all,
                 r_none_jam: none,
-                r_half: logistic.and_then(|f| f.x_at(0.5)),
+                r_half: logistic.and_then(|f| fit_x_at(&f, 0.5, false, (1.0, f64::INFINITY))),
                 logistic,
                 logistic_error,
             });

@@ -544,3 +544,38 @@ fn report_of_synthetic_studies_draws_their_paper_figures_and_tables() {
         }
     }
 }
+
+/// A fitted zone boundary is given only where the logistic curve says something: it rises with
+/// φ0 (falls with R for the silo), the boundary is a solid fraction and its interval is
+/// narrower than all of them. A flat fit — P_jam = 0.8 at both tested φ0, as at U_b = 0.3 in
+/// `studies/case2_transition.toml` — put φ_threshold at −5e14 ± 2e30 before.
+#[test]
+fn fitted_zone_boundaries_are_left_out_where_the_fit_is_flat_falls_or_leaves_the_range() {
+    use jamflow_sim::analysis::fit_x_at;
+    use jamflow_study::{fit_logistic, LogisticMethod};
+    let phi = (0.0, 0.7405);
+    let fit = |xs: &[f64], ks: &[u64], n: u64| {
+        fit_logistic(xs, ks, &vec![n; xs.len()], LogisticMethod::Firth).unwrap()
+    };
+    // flat: the same fraction jammed at both points
+    let flat = fit(&[0.15, 0.2], &[4, 4], 5);
+    assert!(flat.beta1.abs() < 1e-6, "beta1 = {}", flat.beta1);
+    let raw = flat.x_at(0.05);
+    assert!(raw.is_none_or(|x| x.x.abs() > 1.0 || !x.se.is_finite() || x.se > 1.0));
+    assert!(fit_x_at(&flat, 0.05, true, phi).is_none());
+    assert!(fit_x_at(&flat, 0.95, true, phi).is_none());
+    // falling with φ0
+    let falling = fit(&[0.15, 0.2, 0.3], &[5, 3, 1], 5);
+    assert!(falling.beta1 < 0.0);
+    assert!(fit_x_at(&falling, 0.05, true, phi).is_none());
+    // rising, the hand-checked data of `stats-logistic`: kept, inside the tested range
+    let rising = fit(&[0.1, 0.2, 0.3, 0.4, 0.5], &[0, 1, 3, 6, 9], 10);
+    let th = fit_x_at(&rising, 0.05, true, phi).unwrap();
+    let cr = fit_x_at(&rising, 0.95, true, phi).unwrap();
+    assert!(0.0 < th.x && th.x < cr.x && cr.x < 0.7405, "{th:?} {cr:?}");
+    assert_eq!(th, rising.x_at(0.05).unwrap());
+    // the same data read as falling (the silo's P_jam against R) is not a falling curve
+    assert!(fit_x_at(&rising, 0.5, false, (1.0, f64::INFINITY)).is_none());
+    let silo = fit(&[3.0, 4.0, 5.0, 6.0], &[5, 4, 1, 0], 5);
+    assert!(fit_x_at(&silo, 0.5, false, (1.0, f64::INFINITY)).is_some());
+}
