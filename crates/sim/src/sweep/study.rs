@@ -1088,6 +1088,7 @@ jam.quiet_window = 0.1
             ("case1_reduced_r20_r24", 60),
             ("case2_reduced", 60),
             ("case2_phi040", 9),
+            ("case2_transition", 40),
             ("silo", 35),
             ("silo_smoke", 2),
             ("case1", 960),
