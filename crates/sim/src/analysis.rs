@@ -419,7 +419,11 @@ fn logistic_of(bp: &[BinomialPoint], x_name: &str) -> (Option<LogisticFit>, Opti
 
 /// Solid fractions a fitted φ_threshold / φ_critical may take: no packing of spheres holds more
 /// than the densest, π/(3√2) ≈ 0.7405.
-const PHI0_ADMISSIBLE: (f64, f64) = (0.0, std::f64::consts::PI / (3.0 * std::f64::consts::SQRT_2));
+pub const PHI0_ADMISSIBLE: (f64, f64) =
+    (0.0, std::f64::consts::PI / (3.0 * std::f64::consts::SQRT_2));
+
+/// Orifice ratios a fitted silo R at P_jam = 0.5 may take: a hole wider than a bead.
+pub const R_ADMISSIBLE: (f64, f64) = (1.0, f64::INFINITY);
 
 /// The x where the fitted curve `f` has probability `p`, when that says something: the curve
 /// runs the expected way (`rising`: P grows with x, as P_jam with φ0; else it falls, as P_jam
@@ -427,7 +431,8 @@ const PHI0_ADMISSIBLE: (f64, f64) = (0.0, std::f64::consts::PI / (3.0 * std::f64
 /// A flat fit (P_jam the same at every tested point) has β1 ≈ 0 and puts x_p anywhere, e.g.
 /// φ0 = −5e14 ± 2e30: that is no estimate of a boundary, so none is given.
 pub fn fit_x_at(f: &LogisticFit, p: f64, rising: bool, admissible: (f64, f64)) -> Option<XAtP> {
-    if (f.beta1 > 0.0) != rising || f.beta1 == 0.0 {
+    let expected_sign = if rising { f.beta1 > 0.0 } else { f.beta1 < 0.0 };
+    if !expected_sign {
         return None;
     }
     let x = f.x_at(p)?;
@@ -996,7 +1001,7 @@ pub fn analyse(dir: &Path) -> Result<StudyAnalysis> {
                 points: ps,
                 r_all_jam: all,
                 r_none_jam: none,
-                r_half: logistic.and_then(|f| fit_x_at(&f, 0.5, false, (1.0, f64::INFINITY))),
+                r_half: logistic.and_then(|f| fit_x_at(&f, 0.5, false, R_ADMISSIBLE)),
                 logistic,
                 logistic_error,
             });

@@ -551,9 +551,8 @@ fn report_of_synthetic_studies_draws_their_paper_figures_and_tables() {
 /// `studies/case2_transition.toml` — put φ_threshold at −5e14 ± 2e30 before.
 #[test]
 fn fitted_zone_boundaries_are_left_out_where_the_fit_is_flat_falls_or_leaves_the_range() {
-    use jamflow_sim::analysis::fit_x_at;
+    use jamflow_sim::analysis::{fit_x_at, PHI0_ADMISSIBLE as phi, R_ADMISSIBLE as r};
     use jamflow_study::{fit_logistic, LogisticMethod};
-    let phi = (0.0, 0.7405);
     let fit = |xs: &[f64], ks: &[u64], n: u64| {
         fit_logistic(xs, ks, &vec![n; xs.len()], LogisticMethod::Firth).unwrap()
     };
@@ -572,10 +571,10 @@ fn fitted_zone_boundaries_are_left_out_where_the_fit_is_flat_falls_or_leaves_the
     let rising = fit(&[0.1, 0.2, 0.3, 0.4, 0.5], &[0, 1, 3, 6, 9], 10);
     let th = fit_x_at(&rising, 0.05, true, phi).unwrap();
     let cr = fit_x_at(&rising, 0.95, true, phi).unwrap();
-    assert!(0.0 < th.x && th.x < cr.x && cr.x < 0.7405, "{th:?} {cr:?}");
+    assert!(0.0 < th.x && th.x < cr.x && cr.x < phi.1, "{th:?} {cr:?}");
     assert_eq!(th, rising.x_at(0.05).unwrap());
     // the same data read as falling (the silo's P_jam against R) is not a falling curve
-    assert!(fit_x_at(&rising, 0.5, false, (1.0, f64::INFINITY)).is_none());
+    assert!(fit_x_at(&rising, 0.5, false, r).is_none());
     let silo = fit(&[3.0, 4.0, 5.0, 6.0], &[5, 4, 1, 0], 5);
-    assert!(fit_x_at(&silo, 0.5, false, (1.0, f64::INFINITY)).is_some());
+    assert!(fit_x_at(&silo, 0.5, false, r).is_some());
 }
