@@ -235,6 +235,12 @@ pub enum Source {
 pub struct RegionSection {
     pub lo: V3,
     pub hi: V3,
+    /// Per axis, whether the packer wraps the region over its own length there (`pack` only;
+    /// default: where the domain is periodic and the region spans it). A wrapped axis needs a
+    /// periodic domain axis; obstacles are then taken only where they reach the region without
+    /// wrapping (`docs/case-file.md`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub periodic: Option<[bool; 3]>,
 }
 
 #[derive(Debug, Clone, Deserialize, Serialize)]
@@ -694,6 +700,30 @@ impl Checker<'_> {
                                 format!("lies outside the domain on axis {}", ["x", "y", "z"][a]),
                             ));
                         }
+                        let wrapped = r.periodic.is_some_and(|p| p[a]);
+                        if wrapped && c.domain.boundary[a] != Boundary::Periodic {
+                            return Err(self.err(
+                                t,
+                                ix,
+                                "region.periodic",
+                                format!(
+                                    "wraps axis {} where the domain is not periodic (grains \
+                                     would cross its walls)",
+                                    ["x", "y", "z"][a]
+                                ),
+                            ));
+                        }
+                        if wrapped && r.hi[a] - r.lo[a] < 2.0 * d {
+                            return Err(self.err(
+                                t,
+                                ix,
+                                "region.periodic",
+                                format!(
+                                    "wraps axis {}, which is shorter than two diameters",
+                                    ["x", "y", "z"][a]
+                                ),
+                            ));
+                        }
                         if r.hi[a] - r.lo[a] < d && c.domain.boundary[a] != Boundary::Periodic {
                             return Err(self.err(
                                 t,
@@ -881,6 +911,25 @@ phi = 0.3
         let bad = GOOD.replace("phi = 0.3", "phi = 0.7");
         let e = parse_case(&bad, "bad.toml").unwrap_err().to_string();
         assert!(e.contains("particles[0].phi") && e.contains("0.62"), "{e}");
+    }
+
+    #[test]
+    fn a_packing_region_wrapped_on_a_walled_axis_is_rejected() {
+        let region = "phi = 0.3\nregion = { lo = [0.0, 0.0, 0.0], hi = [0.005, 0.0072, 0.0072], \
+                      periodic = [true, false, false] }";
+        let ok = GOOD.replace("phi = 0.3", region);
+        let c = parse_case(&ok, "ok.toml").unwrap();
+        let r = c.particles[0].region.as_ref().unwrap();
+        assert_eq!(r.periodic, Some([true, false, false]));
+        let bad = ok.replace(
+            "periodic = [true, false, false]",
+            "periodic = [false, true, false]",
+        );
+        let e = parse_case(&bad, "bad.toml").unwrap_err().to_string();
+        assert!(
+            e.contains("particles[0].region.periodic") && e.contains("axis y"),
+            "{e}"
+        );
     }
 
     #[test]

@@ -57,6 +57,21 @@ pub enum ReentryName {
     Queued,
 }
 
+/// How the packer treats the duct's two x ends when it packs the grains (ambiguity A12).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum PackingEndsName {
+    /// Flat walls at the inlet plane and at the orifice plane. Above the random-insertion range
+    /// (φ0 > 0.35) the growth protocol presses a flat sheet of grains against each, one across
+    /// the aperture too (`docs/packing.md`, "The duct's ends").
+    #[default]
+    Walls,
+    /// [D] option: the packing wraps over the duct length, so neither end is a wall; only the
+    /// real lining spheres of the step face and the pipe mouth shape the front, and the grains
+    /// in front of the aperture are a cut through the random packing.
+    Periodic,
+}
+
 /// Where the pipe-lining centres sit (ambiguity A8).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize, Default)]
 #[serde(rename_all = "snake_case")]
@@ -170,6 +185,9 @@ pub struct TrialSection {
     pub inlet_profile: InletProfileName,
     #[serde(default)]
     pub reentry: ReentryName,
+    /// [D] How the packer treats the duct's x ends (`walls`, or `periodic` over the duct length).
+    #[serde(default)]
+    pub packing_ends: PackingEndsName,
     /// Fluid cells per axis (paper: 1.0 × 0.8 × 0.8 mm → [72, 9, 9]).
     #[serde(default = "d_cells")]
     pub cells: [usize; 3],

@@ -109,17 +109,34 @@ pub fn build(case: &Case, file: &str, case_dir: &Path) -> Result<Built, CaseErro
                     Some(r) => (r.lo, r.hi),
                     None => (d.lo, d.hi),
                 };
-                let region_periodic =
-                    [0, 1, 2].map(|a| periodic[a] && lo[a] <= d.lo[a] && hi[a] >= d.hi[a]);
+                let spans = [0, 1, 2].map(|a| periodic[a] && lo[a] <= d.lo[a] && hi[a] >= d.hi[a]);
+                let region_periodic = match g.region.as_ref().and_then(|r| r.periodic) {
+                    Some(asked) => asked,
+                    None => spans,
+                };
                 let region = PackingRegion {
                     lo,
                     hi,
                     periodic: region_periodic,
                 };
                 let radii = radii_for_fraction(&region, dia, g.phi.unwrap_or_default());
+                // On an axis that the region wraps over its own length (shorter than the
+                // domain's period) the packer sees every obstacle through that shorter period:
+                // keep only the obstacles that reach the region without wrapping, so that
+                // obstacles far along the domain (e.g. the pipe lining of a trial) do not land
+                // inside the region. Their images at the region's other end remain (a thin
+                // band there avoids them; docs/case-file.md).
+                let forced = [0, 1, 2].map(|a| region_periodic[a] && !spans[a]);
+                let reach = 0.65 * dia; // the packer's own reach: r_max + its 0.3 r_max skin
                 let obstacles: Vec<([f64; 3], f64)> =
                     p.x.iter()
                         .zip(p.radius.iter())
+                        .filter(|(x, r)| {
+                            (0..3).all(|a| {
+                                !forced[a]
+                                    || (x[a] + **r + reach >= lo[a] && x[a] - **r - reach <= hi[a])
+                            })
+                        })
                         .map(|(x, r)| (*x, *r))
                         .collect();
                 let opts = PackingOptions {

@@ -26,7 +26,7 @@ use jamflow_io::case::{
     Boundary, Case, ContactSection, DomainSection, ParticleGroup, RegionSection, Source, StateName,
 };
 use jamflow_io::trial::{
-    InletProfileName, LiningPlacementName, PipeShapeName, ReentryName, StopRule,
+    InletProfileName, LiningPlacementName, PackingEndsName, PipeShapeName, ReentryName, StopRule,
 };
 use jamflow_io::vtk::{self, Array, PvdSeries};
 use jamflow_io::TrialCase;
@@ -102,6 +102,10 @@ pub fn trial_to_case(tc: &TrialCase) -> Result<Case> {
         region: Some(RegionSection {
             lo: [0.0; 3],
             hi: [t.duct_length, w, w],
+            periodic: match t.packing_ends {
+                PackingEndsName::Walls => None,
+                PackingEndsName::Periodic => Some([true, false, false]),
+            },
         }),
         positions: None,
         velocity: Some([t.ub, 0.0, 0.0]),

@@ -120,3 +120,82 @@ fn queued_reentry_trial_counts_each_crossing_once_and_conserves_particles() {
     );
     let _ = std::fs::remove_dir_all(&out);
 }
+
+/// Above the random-insertion range the packer's growth protocol presses grains flat against
+/// every wall of its region. With `packing_ends = "walls"` (the default) one of those walls is
+/// the orifice plane, so a flat sheet of grains lies across the face and the aperture at t = 0;
+/// with `"periodic"` the packing wraps over the duct length and the front is a cut through the
+/// random packing: a third of the sheet, grains reaching into the aperture, every centre in the
+/// duct, and no grain overlapping the lining or another grain (across the real 72 mm period) by
+/// 1 % of the pair's smaller diameter.
+#[test]
+fn periodic_packing_ends_leave_no_flat_sheet_of_grains_across_the_orifice_plane() {
+    let case = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../cases/orifice_default.toml");
+    let base = std::fs::read_to_string(&case).unwrap();
+    assert!(base.contains("phi0 = 0.35 ") && base.contains("d = 1.2e-3 "));
+    let (d, lx, px, c, ro) = (1.0e-3, 0.05, 0.072, 3.6e-3, 1.2e-3);
+    let mut sheets = Vec::new();
+    for ends in ["walls", "periodic"] {
+        let text = base
+            .replace("phi0 = 0.35 ", "phi0 = 0.6 ")
+            .replace("d = 1.2e-3 ", "d = 1.0e-3 ")
+            .replace(
+                "[trial]\n",
+                &format!("[trial]\npacking_ends = \"{ends}\"\n"),
+            );
+        let tc = jamflow_io::parse_trial(&text, "orifice_default.toml").unwrap();
+        let c0 = jamflow_sim::trial::trial_to_case(&tc).unwrap();
+        let b =
+            jamflow_sim::setup::build(&c0, "orifice_default.toml", case.parent().unwrap()).unwrap();
+        let p = &b.particles;
+        let moving: Vec<usize> = (0..p.len()).filter(|&i| p.radius[i] > 0.4e-3).collect();
+        let fixed: Vec<usize> = (0..p.len()).filter(|&i| p.radius[i] < 0.4e-3).collect();
+        assert_eq!(moving.len(), 2970, "phi0 0.6 of the duct in 1 mm grains");
+        // largest overlaps over the pair's smaller diameter: grain-grain, grain-lining
+        let (mut worst, mut worst_lining) = (0.0f64, 0.0f64);
+        for (k, &i) in moving.iter().enumerate() {
+            assert!((0.0..lx).contains(&p.x[i][0]), "centre outside the duct");
+            for &j in &moving[k + 1..] {
+                let mut dx = p.x[i][0] - p.x[j][0];
+                dx -= px * (dx / px).round();
+                let r2 =
+                    dx * dx + (p.x[i][1] - p.x[j][1]).powi(2) + (p.x[i][2] - p.x[j][2]).powi(2);
+                worst = worst.max((d - r2.sqrt()) / d);
+            }
+            for &j in &fixed {
+                let r2 = (0..3).map(|a| (p.x[i][a] - p.x[j][a]).powi(2)).sum::<f64>();
+                let dmin = 2.0 * p.radius[j];
+                worst_lining = worst_lining.max((p.radius[i] + p.radius[j] - r2.sqrt()) / dmin);
+            }
+        }
+        assert!(worst < 0.01, "{ends}: grain overlap {worst} d");
+        assert!(
+            worst_lining < 0.01,
+            "{ends}: lining overlap {worst_lining} d_pf"
+        );
+        // centres within 0.02 d of the plane of grains touching x = l_x: the whole face, the
+        // aperture's footprint; and grains of the footprint beyond that plane (into the pipe)
+        let plane = |i: usize| (p.x[i][0] - (lx - 0.5 * d)).abs() < 0.02 * d;
+        let foot = |i: usize| ((p.x[i][1] - c).powi(2) + (p.x[i][2] - c).powi(2)).sqrt() < ro;
+        let face = moving.iter().filter(|&&i| plane(i)).count();
+        let across = moving.iter().filter(|&&i| plane(i) && foot(i)).count();
+        let into = moving
+            .iter()
+            .filter(|&&i| foot(i) && p.x[i][0] > lx - 0.48 * d)
+            .count();
+        eprintln!(
+            "{ends}: {face} grains at the plane, {across} across the aperture, {into} into it"
+        );
+        sheets.push((face, across, into));
+    }
+    let ((wf, _, wi), (pf, pa, pi)) = (sheets[0], sheets[1]);
+    // the walls hold every centre behind the plane and half the face's monolayer on it (the
+    // lining's tips would hold a few: 0.45 mm spheres leave hollows a 1 mm grain sinks into);
+    // periodic ends let grains into the aperture and leave a third of that on the plane
+    assert!(wf >= 25 && wi == 0, "walls: {:?}", sheets[0]);
+    assert!(
+        pf * 3 <= wf && pa <= 1 && pi >= 1,
+        "periodic: {:?}",
+        sheets[1]
+    );
+}
