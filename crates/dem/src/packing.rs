@@ -105,12 +105,6 @@ pub struct PackingOptions {
     /// RMS velocity component of the thermal compression, as a fraction of the smallest
     /// diameter per unit time (unit stiffness and mass, step 0.1; default 0.02).
     pub thermal_velocity: f64,
-    /// Per periodic axis, whether the obstacles act through the periodic images too (default
-    /// `true` on every axis). `false` on an axis: each obstacle acts only at its own position
-    /// there — for a region that wraps over its own length inside a longer periodic domain
-    /// (a duct packed periodic in x ahead of a pipe), whose obstacles beyond one end must not
-    /// reappear at the other.
-    pub obstacle_images: [bool; 3],
 }
 
 impl Default for PackingOptions {
@@ -127,7 +121,6 @@ impl Default for PackingOptions {
             anneal_attempts: 3,
             anneal_rate: 1e-5,
             thermal_velocity: 0.02,
-            obstacle_images: [true; 3],
         }
     }
 }
@@ -243,8 +236,6 @@ struct Geom {
     hi: [f64; 3],
     len: [f64; 3],
     periodic: [bool; 3],
-    /// Periodic axes on which obstacles act through the images (`PackingOptions::obstacle_images`).
-    obst_periodic: [bool; 3],
 }
 
 impl Geom {
@@ -260,34 +251,6 @@ impl Geom {
                 } else if d[a] < -h {
                     d[a] += self.len[a];
                 }
-            }
-        }
-    }
-
-    /// [`Self::min_image`] of an obstacle–sphere difference: no shift on an axis where the
-    /// obstacles act only at their own positions (|d| may then exceed the period).
-    #[inline]
-    fn obstacle_image(&self, d: &mut [f64; 3]) {
-        for a in 0..3 {
-            if self.obst_periodic[a] {
-                let h = 0.5 * self.len[a];
-                if d[a] > h {
-                    d[a] -= self.len[a];
-                } else if d[a] < -h {
-                    d[a] += self.len[a];
-                }
-            }
-        }
-    }
-
-    /// An obstacle centre wrapped into the region on the axes where obstacles have images.
-    #[inline]
-    fn wrap_obstacle(&self, x: &mut [f64; 3]) {
-        let mut w = *x;
-        self.wrap(&mut w);
-        for a in 0..3 {
-            if self.obst_periodic[a] {
-                x[a] = w[a];
             }
         }
     }
@@ -462,7 +425,7 @@ impl Grid {
 fn sphere_volume_in_region(geom: &Geom, c: &[f64; 3], r: f64) -> f64 {
     const N: usize = 48;
     let clip = |a: usize, lo: f64, hi: f64| -> (f64, f64) {
-        if geom.obst_periodic[a] {
+        if geom.periodic[a] {
             (lo, hi)
         } else {
             (lo.max(geom.lo[a]), hi.min(geom.hi[a]))
@@ -581,14 +544,13 @@ impl<'a> System<'a> {
         let r_max = radii.iter().cloned().fold(0.0, f64::max);
         let skin = 0.3 * r_max;
         let grid = Grid::new(&geom, 2.0 * r_max + skin, radii.len());
-        // Keep only obstacles that can touch a sphere inside the region; wrap the periodic axes
-        // on which obstacles have images.
+        // Keep only obstacles that can touch a sphere inside the region; wrap periodic axes.
         let reach = r_max + skin;
         let mut obst = Vec::new();
         for &(c, r) in obstacles {
             let mut relevant = true;
             for a in 0..3 {
-                if !geom.obst_periodic[a]
+                if !geom.periodic[a]
                     && (c[a] + r + reach < geom.lo[a] || c[a] - r - reach > geom.hi[a])
                 {
                     relevant = false;
@@ -596,7 +558,7 @@ impl<'a> System<'a> {
             }
             if relevant {
                 let mut cw = c;
-                geom.wrap_obstacle(&mut cw);
+                geom.wrap(&mut cw);
                 obst.push((cw, r));
             }
         }
@@ -676,7 +638,7 @@ impl<'a> System<'a> {
                     for &k in &self.obst_cells[c] {
                         let (oc, or) = self.obst[k as usize];
                         let mut d = sub(&oc, &p);
-                        geom.obstacle_image(&mut d);
+                        geom.min_image(&mut d);
                         let sum = r + or;
                         if dot(&d, &d) < sum * sum {
                             free = false;
@@ -737,7 +699,7 @@ impl<'a> System<'a> {
             for &k in &self.obst_cells[c] {
                 let (oc, or) = self.obst[k as usize];
                 let mut d = sub(&oc, &xi);
-                geom.obstacle_image(&mut d);
+                geom.min_image(&mut d);
                 let cut = ri + or + self.skin;
                 if dot(&d, &d) < cut * cut {
                     self.opairs.push([i as u32, k]);
@@ -787,7 +749,7 @@ impl<'a> System<'a> {
             let i = i as usize;
             let (oc, or) = self.obst[k as usize];
             let mut d = sub(&oc, &self.x[i]);
-            geom.obstacle_image(&mut d);
+            geom.min_image(&mut d);
             let ri = s * self.radii[i];
             let sum = ri + or;
             if let Some((ov, nrm)) = overlap_normal(&d, sum) {
@@ -1132,7 +1094,6 @@ pub fn pack(
         hi: region.hi,
         len,
         periodic: region.periodic,
-        obst_periodic: [0, 1, 2].map(|a| region.periodic[a] && opts.obstacle_images[a]),
     };
     if radii.is_empty() {
         return Ok(Packing {
@@ -1163,7 +1124,7 @@ pub fn pack(
         .iter()
         .map(|(c, r)| {
             let mut cw = *c;
-            geom.wrap_obstacle(&mut cw);
+            geom.wrap(&mut cw);
             sphere_volume_in_region(&geom, &cw, *r)
         })
         .sum::<f64>()
@@ -1473,36 +1434,6 @@ mod tests {
         assert_eq!(p.radii, radii);
         assert_eq!(p.method, PackingMethod::GrowthRelaxation);
         check(&region, &p, &[], 0.01);
-    }
-
-    /// An obstacle just beyond the `hi` end of a periodic axis: by default it acts through its
-    /// periodic image at the `lo` end too; with `obstacle_images = false` on that axis it acts
-    /// only where it is, so spheres fill the place of its image.
-    #[test]
-    fn obstacles_without_images_act_only_where_they_are() {
-        let region = small_duct(20.0);
-        let (lx, c) = (region.hi[0], [0.0, 0.0036, 0.0036]);
-        let ob = ([lx + 1.5 * D, c[1], c[2]], 2.0 * D);
-        let image = [ob.0[0] - lx, c[1], c[2]];
-        for (images, inside_image) in [([true; 3], false), ([false, true, true], true)] {
-            let radii = radii_for_fraction(&region, D, 0.3);
-            let opts = PackingOptions {
-                obstacle_images: images,
-                ..PackingOptions::default()
-            };
-            let p = pack(&region, &radii, &[ob], &opts).unwrap();
-            // sphere pairs as always; the obstacle itself (no image) is respected either way
-            check(&region, &p, &[], 0.01);
-            for (x, r) in p.centres.iter().zip(&p.radii) {
-                let d2 = (0..3).map(|a| (x[a] - ob.0[a]).powi(2)).sum::<f64>();
-                assert!(d2.sqrt() > r + ob.1 - 0.01 * D);
-            }
-            let overlaps_image = p.centres.iter().zip(&p.radii).any(|(x, r)| {
-                let d2 = (0..3).map(|a| (x[a] - image[a]).powi(2)).sum::<f64>();
-                d2.sqrt() < r + ob.1 - 0.01 * D // beyond the packer's overlap tolerance
-            });
-            assert_eq!(overlaps_image, inside_image, "obstacle_images {images:?}");
-        }
     }
 
     #[test]

@@ -120,17 +120,26 @@ pub fn build(case: &Case, file: &str, case_dir: &Path) -> Result<Built, CaseErro
                     periodic: region_periodic,
                 };
                 let radii = radii_for_fraction(&region, dia, g.phi.unwrap_or_default());
+                // On an axis that the region wraps over its own length (shorter than the
+                // domain's period) the packer sees every obstacle through that shorter period:
+                // keep only the obstacles that reach the region without wrapping, so that
+                // obstacles far along the domain (e.g. the pipe lining of a trial) do not land
+                // inside the region. Their images at the region's other end remain (a thin
+                // band there avoids them; docs/case-file.md).
+                let forced = [0, 1, 2].map(|a| region_periodic[a] && !spans[a]);
+                let reach = 0.65 * dia; // the packer's own reach: r_max + its 0.3 r_max skin
                 let obstacles: Vec<([f64; 3], f64)> =
                     p.x.iter()
                         .zip(p.radius.iter())
+                        .filter(|(x, r)| {
+                            (0..3).all(|a| {
+                                !forced[a]
+                                    || (x[a] + **r + reach >= lo[a] && x[a] - **r - reach <= hi[a])
+                            })
+                        })
                         .map(|(x, r)| (*x, *r))
                         .collect();
-                // On an axis that the region wraps over its own length (shorter than the
-                // domain's period) an obstacle acts only where it is: the pipe lining of a
-                // trial beyond the duct's end must not reappear at the inlet.
-                let forced = [0, 1, 2].map(|a| region_periodic[a] && !spans[a]);
                 let opts = PackingOptions {
-                    obstacle_images: forced.map(|f| !f),
                     seed: case
                         .run
                         .seed

@@ -183,25 +183,9 @@ fn periodic_packing_ends_leave_no_flat_sheet_of_grains_across_the_orifice_plane(
             .iter()
             .filter(|&&i| foot(i) && p.x[i][0] > lx - 0.48 * d)
             .count();
-        // the lining beyond the duct's end has no image at the inlet: the first 2 d hold about
-        // as many grains as 2 d of the bulk
-        let slab = |a: f64| {
-            moving
-                .iter()
-                .filter(|&&i| (a..a + 2.0 * d).contains(&p.x[i][0]))
-                .count()
-        };
-        let (inlet, bulk) = (slab(0.0), slab(0.02));
         eprintln!(
-            "{ends}: {face} grains at the plane, {across} across the aperture, {into} into it; \
-             {inlet} grains in the first 2 d, {bulk} in 2 d of the bulk"
+            "{ends}: {face} grains at the plane, {across} across the aperture, {into} into it"
         );
-        if ends == "periodic" {
-            assert!(
-                inlet as f64 > 0.85 * bulk as f64,
-                "inlet {inlet}, bulk {bulk}"
-            );
-        }
         sheets.push((face, across, into));
     }
     let ((wf, _, wi), (pf, pa, pi)) = (sheets[0], sheets[1]);
