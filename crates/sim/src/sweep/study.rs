@@ -1085,7 +1085,7 @@ jam.quiet_window = 0.1
             ("smoke", 6),
             ("case1_reduced", 90),
             ("case1_r32_queued", 6),
-            ("case1_r32_startup", 18),
+            ("case1_r32_startup", 24),
             ("case1_r32_startup_ends", 6),
             ("case1_reduced_r20_r24", 60),
             ("case2_reduced", 60),
