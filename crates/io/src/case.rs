@@ -237,8 +237,8 @@ pub struct RegionSection {
     pub hi: V3,
     /// Per axis, whether the packer wraps the region over its own length there (`pack` only;
     /// default: where the domain is periodic and the region spans it). A wrapped axis needs a
-    /// periodic domain axis; obstacles are then taken only where they reach the region without
-    /// wrapping (`docs/case-file.md`).
+    /// periodic domain axis, and only the obstacles that reach the region without wrapping are
+    /// kept (`docs/case-file.md`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub periodic: Option<[bool; 3]>,
 }
@@ -700,29 +700,23 @@ impl Checker<'_> {
                                 format!("lies outside the domain on axis {}", ["x", "y", "z"][a]),
                             ));
                         }
-                        let wrapped = r.periodic.is_some_and(|p| p[a]);
-                        if wrapped && c.domain.boundary[a] != Boundary::Periodic {
-                            return Err(self.err(
-                                t,
-                                ix,
-                                "region.periodic",
-                                format!(
-                                    "wraps axis {} where the domain is not periodic (grains \
-                                     would cross its walls)",
-                                    ["x", "y", "z"][a]
-                                ),
-                            ));
-                        }
-                        if wrapped && r.hi[a] - r.lo[a] < 2.0 * d {
-                            return Err(self.err(
-                                t,
-                                ix,
-                                "region.periodic",
-                                format!(
-                                    "wraps axis {}, which is shorter than two diameters",
-                                    ["x", "y", "z"][a]
-                                ),
-                            ));
+                        let axis = ["x", "y", "z"][a];
+                        let wrap_error = if !r.periodic.is_some_and(|p| p[a]) {
+                            None
+                        } else if c.domain.boundary[a] != Boundary::Periodic {
+                            Some(format!(
+                                "wraps axis {axis} where the domain is not periodic (grains \
+                                 would cross its walls)"
+                            ))
+                        } else if r.hi[a] - r.lo[a] < 2.0 * d {
+                            Some(format!(
+                                "wraps axis {axis}, which is shorter than two diameters"
+                            ))
+                        } else {
+                            None
+                        };
+                        if let Some(reason) = wrap_error {
+                            return Err(self.err(t, ix, "region.periodic", reason));
                         }
                         if r.hi[a] - r.lo[a] < d && c.domain.boundary[a] != Boundary::Periodic {
                             return Err(self.err(

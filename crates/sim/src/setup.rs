@@ -125,7 +125,7 @@ pub fn build(case: &Case, file: &str, case_dir: &Path) -> Result<Built, CaseErro
                 // keep only the obstacles that reach the region without wrapping, so that
                 // obstacles far along the domain (e.g. the pipe lining of a trial) do not land
                 // inside the region. Their images at the region's other end remain (a thin
-                // band there avoids them; docs/case-file.md).
+                // band there avoids them; docs/packing.md, "The duct's ends").
                 let forced = [0, 1, 2].map(|a| region_periodic[a] && !spans[a]);
                 let reach = 0.65 * dia; // the packer's own reach: r_max + its 0.3 r_max skin
                 let obstacles: Vec<([f64; 3], f64)> =
