@@ -415,6 +415,8 @@ impl<M: ContactModel> CoupledSystem<M> {
         )
         .map_err(|(k, r)| CouplingError::Setup(format!("{k}: {r}")))?;
         fluid.set_dt(plan.dt_cfd);
+        // the DEM's threads are idle while the fluid steps (SPEC §3 order: no overlap)
+        fluid.set_pool(dem.pool());
         dem.params.dt = plan.dt_dem;
         let nc = g.ncells();
         let z = || std::array::from_fn(|_| vec![0.0; nc]);

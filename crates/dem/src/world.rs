@@ -299,6 +299,12 @@ impl<M: ContactModel> DemWorld<M> {
         self.pool.as_ref().map_or(1, |p| p.current_num_threads())
     }
 
+    /// The world's thread pool (None on one thread), to lend to work that runs while the DEM
+    /// waits (the coupled fluid step).
+    pub fn pool(&self) -> Option<std::sync::Arc<rayon::ThreadPool>> {
+        self.pool.clone()
+    }
+
     /// Runs `a` and `b` on the world's thread pool, possibly at the same time, when it has more
     /// than one thread; one after the other on the calling thread otherwise. For work beside the
     /// DEM (the coupling's smoothing) that should use the threads the case asked for, no more.

@@ -2,6 +2,8 @@
 //! (Picard) convection; φ_f, the solid flux φ_s U_s, the drag source and body forces all enter
 //! the face fluxes of the pressure equation. See `docs/fluid.md` for the equations.
 
+use std::sync::Arc;
+
 use jamflow_geom::{CutCells, CutGrid, Solid};
 
 use crate::boxmg::BoxPcg;
@@ -198,6 +200,10 @@ pub struct FluidSolver {
     /// The multigrid of the pressure CG, built at the first step that uses it.
     pmg: Option<PressureMg>,
     work: StepWork,
+    /// Threads lent by the caller (the coupled DEM's pool, idle while the fluid steps); the
+    /// momentum rows are assembled in two halves on it. Each row is computed alone, so the result
+    /// does not depend on whether or how the rows are split.
+    pool: Option<Arc<rayon::ThreadPool>>,
 }
 
 /// The pressure CG's multigrid: on box storage when the pressure matrix couples only face
@@ -308,16 +314,25 @@ const CENTRAL: u8 = 0;
 const UPWIND: u8 = 1;
 const LIMITED: u8 = 2;
 
+/// The outputs of [`assemble_rows`]: diagonal, off-diagonals and right-hand side per row.
+type RowOut<'a> = (&'a mut [f64], &'a mut [[f64; 6]], &'a mut [f64]);
+
+/// The first and the second half of an axis's momentum rows with their outputs.
+fn halves<'a>(q: &'a [MomRow], (d, c, b): RowOut<'a>) -> [(&'a [MomRow], RowOut<'a>); 2] {
+    let m = q.len() / 2;
+    let (q0, q1) = q.split_at(m);
+    let (d0, d1) = d.split_at_mut(m);
+    let (c0, c1) = c.split_at_mut(m);
+    let (b0, b1) = b.split_at_mut(m);
+    [(q0, (d0, c0, b0)), (q1, (d1, c1, b1))]
+}
+
 /// Momentum rows of one axis: diagonal, the off-diagonals in slot order of the free neighbours,
 /// and the right-hand side. Interior rows (all neighbours free) run a copy of the row kernel
 /// without the per-slot classification; both copies do the same arithmetic in the same order.
 // not inlined: one compact loop per scheme (measured: fewer instructions per step than inlined)
 #[inline(never)]
-fn assemble_rows<const CONV: u8>(
-    mrows: &[MomRow],
-    inp: &RowInputs,
-    (diag, coef, rhs): (&mut [f64], &mut [[f64; 6]], &mut [f64]),
-) {
+fn assemble_rows<const CONV: u8>(mrows: &[MomRow], inp: &RowInputs, (diag, coef, rhs): RowOut) {
     for (((mr, md), mc), rb) in mrows
         .iter()
         .zip(diag.iter_mut())
@@ -756,6 +771,7 @@ impl FluidSolver {
             prows: Vec::new(),
             pmg: None,
             work: StepWork::default(),
+            pool: None,
         };
         solver.build_plans();
         solver.apply_inlets(0.0);
@@ -1003,7 +1019,7 @@ impl FluidSolver {
     /// Cell-centred fluid velocity (average of the two face values per axis).
     pub fn cell_velocity(&self, c: usize) -> [f64; 3] {
         std::array::from_fn(|a| {
-            let (l, h) = self.grid.cell_faces(a, c);
+            let (l, h) = (self.cfl[a][c] as usize, self.cfh[a][c] as usize);
             0.5 * (self.u[a][l] + self.u[a][h])
         })
     }
@@ -1138,8 +1154,9 @@ impl FluidSolver {
 
         // ---- face φ_f and momentum assembly (compact rows = unknown faces) ----
         for a in 0..3 {
-            self.assemble_momentum(a, dt, &ph);
+            self.face_phi_f(a);
         }
+        self.assemble_momentum(dt, &ph);
 
         // ---- momentum predictor ----
         if nm.momentum_predictor {
@@ -1322,10 +1339,8 @@ impl FluidSolver {
         Ok(stats)
     }
 
-    /// Face φ_f of axis `a` and the momentum matrix and right-hand side of its unknown faces.
-    fn assemble_momentum(&mut self, a: usize, dt: f64, ph: &crate::Physics) {
-        let grid = self.grid;
-        let conv = self.cfg.numerics.convection;
+    /// Face φ_f of axis `a`: the mean of the two cells' φ_f, 1 on inlet faces.
+    fn face_phi_f(&mut self, a: usize) {
         let fs = &self.faces[a];
         let phi_in = &self.inputs.phi_f;
         let phif = &mut self.phif[a];
@@ -1339,15 +1354,44 @@ impl FluidSolver {
                 phif[f] = 1.0;
             }
         }
-        let fields = (&self.phif[a][..], &self.inputs.force[a][..], &self.u);
-        let rows = RowInputs::new(fields, a, &grid, dt, ph);
-        let mat = &mut self.mom[a];
-        let out = (&mut mat.diag[..], &mut mat.coef[..], &mut self.rhs[a][..]);
-        match conv {
-            Convection::Central => assemble_rows::<CENTRAL>(&self.mrows[a], &rows, out),
-            Convection::Upwind => assemble_rows::<UPWIND>(&self.mrows[a], &rows, out),
-            Convection::LimitedLinear => assemble_rows::<LIMITED>(&self.mrows[a], &rows, out),
+    }
+
+    /// The momentum rows of all three axes (after [`Self::face_phi_f`]); on a lent pool of two or
+    /// more threads the first half of every axis's rows on one thread, the second on another.
+    fn assemble_momentum(&mut self, dt: f64, ph: &crate::Physics) {
+        let grid = self.grid;
+        let conv = self.cfg.numerics.convection;
+        let rows: [RowInputs; 3] = std::array::from_fn(|a| {
+            let fields = (&self.phif[a][..], &self.inputs.force[a][..], &self.u);
+            RowInputs::new(fields, a, &grid, dt, ph)
+        });
+        let [m0, m1, m2] = &mut self.mom;
+        let [r0, r1, r2] = &mut self.rhs;
+        let outs = [(m0, r0), (m1, r1), (m2, r2)];
+        let [j0, j1, j2] = outs.map(|(m, r)| (&mut m.diag[..], &mut m.coef[..], &mut r[..]));
+        let run = |jobs: [(&[MomRow], RowOut); 3]| {
+            for (a, (mrows, out)) in jobs.into_iter().enumerate() {
+                match conv {
+                    Convection::Central => assemble_rows::<CENTRAL>(mrows, &rows[a], out),
+                    Convection::Upwind => assemble_rows::<UPWIND>(mrows, &rows[a], out),
+                    Convection::LimitedLinear => assemble_rows::<LIMITED>(mrows, &rows[a], out),
+                }
+            }
+        };
+        let [q0, q1, q2] = [&self.mrows[0][..], &self.mrows[1][..], &self.mrows[2][..]];
+        match self.pool.as_deref().filter(|p| p.current_num_threads() > 1) {
+            Some(pool) => {
+                let ([l0, h0], [l1, h1], [l2, h2]) =
+                    (halves(q0, j0), halves(q1, j1), halves(q2, j2));
+                pool.join(|| run([l0, l1, l2]), || run([h0, h1, h2]));
+            }
+            None => run([(q0, j0), (q1, j1), (q2, j2)]),
         }
+    }
+
+    /// Lend the solver threads (see the `pool` field); `None` runs everything on the caller.
+    pub fn set_pool(&mut self, pool: Option<Arc<rayon::ThreadPool>>) {
+        self.pool = pool;
     }
 
     /// k_f per momentum row and the pressure matrix (its sparsity is fixed, see `build_plans`).

@@ -287,3 +287,32 @@ fn piso_without_momentum_predictor_reaches_the_developed_orifice_flow_of_the_pre
         "{dp1} vs {dp0_dev}"
     );
 }
+
+#[test]
+fn momentum_rows_assembled_on_a_lent_two_thread_pool_give_bitwise_the_serial_steps() {
+    use jamflow_fluid::bench::{orifice_bench_solver, GrainCloud};
+    let cloud = GrainCloud::default();
+    let run = |pool: Option<std::sync::Arc<rayon::ThreadPool>>| {
+        let mut s = orifice_bench_solver().unwrap();
+        s.set_pool(pool);
+        for k in 0..40 {
+            cloud.apply(&mut s, k);
+            s.step().unwrap();
+        }
+        let mut bits: Vec<u64> = s.pressure().iter().map(|v| v.to_bits()).collect();
+        for a in 0..3 {
+            bits.extend(s.face_velocity(a).iter().map(|v| v.to_bits()));
+        }
+        bits
+    };
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(2)
+        .build()
+        .unwrap();
+    let serial = run(None);
+    assert!(serial.iter().any(|&b| f64::from_bits(b) != 0.0));
+    assert!(
+        serial == run(Some(std::sync::Arc::new(pool))),
+        "pool changes the steps"
+    );
+}
