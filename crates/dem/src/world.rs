@@ -971,32 +971,40 @@ impl<M: ContactModel> DemWorld<M> {
             let i0 = b * BLOCK;
             // phase A: distance test of every entry, without data-dependent branches; the
             // touching entries are collected in a compact list. Invariant: an entry that does not
-            // touch has zero history and a zero force buffer.
+            // touch has zero history and a zero force buffer. Compiled in the four-lane (AVX2)
+            // context when that is on: the same scalar arithmetic, ≈ 2 % faster on the dense
+            // anchor (docs/performance.md, DEM, 2026-12-25).
             if list.len() < e1 - e0 {
                 list.resize(e1 - e0, 0);
             }
-            for (kk, ((((&ii, &jj), &code), aux), tk)) in eis[e0..e1]
-                .iter()
-                .zip(js[e0..e1].iter())
-                .zip(codes[e0..e1].iter())
-                .zip(paux[e0..e1].iter())
-                .zip(touch.iter_mut())
-                .enumerate()
-            {
-                let i = ii as usize;
-                let j = jj as usize;
-                let [d0, d1, d2] = pin.delta(i, j, code);
-                let rsq = d0 * d0 + d1 * d1 + d2 * d2;
-                // R_i + R_j of the build (`pair_aux`), the same sum as prad[i] + prad[j]
-                let radsum = aux[2];
-                let t = rsq < radsum * radsum;
-                if *tk != 0 && !t {
-                    // contact opened: history is lost (LAMMPS)
-                    shear[kk] = [0.0; 3];
-                    pf[kk] = [0.0; 6];
-                }
-                *tk = t as u8;
-            }
+            lanes::dispatch_if(
+                simd,
+                #[inline(always)]
+                |_ln| {
+                    for (kk, ((((&ii, &jj), &code), aux), tk)) in eis[e0..e1]
+                        .iter()
+                        .zip(js[e0..e1].iter())
+                        .zip(codes[e0..e1].iter())
+                        .zip(paux[e0..e1].iter())
+                        .zip(touch.iter_mut())
+                        .enumerate()
+                    {
+                        let i = ii as usize;
+                        let j = jj as usize;
+                        let [d0, d1, d2] = pin.delta(i, j, code);
+                        let rsq = d0 * d0 + d1 * d1 + d2 * d2;
+                        // R_i + R_j of the build (`pair_aux`), the same sum as prad[i] + prad[j]
+                        let radsum = aux[2];
+                        let t = rsq < radsum * radsum;
+                        if *tk != 0 && !t {
+                            // contact opened: history is lost (LAMMPS)
+                            shear[kk] = [0.0; 3];
+                            pf[kk] = [0.0; 6];
+                        }
+                        *tk = t as u8;
+                    }
+                },
+            );
             // compaction in a separate pass: the running count then depends only on bytes already
             // in L1, not on the neighbour loads of the distance test (no loop-carried latency chain)
             let mut nt = 0usize;
