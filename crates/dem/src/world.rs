@@ -980,7 +980,7 @@ impl<M: ContactModel> DemWorld<M> {
             lanes::dispatch_if(
                 simd,
                 #[inline(always)]
-                |_ln| {
+                |_| {
                     for (kk, ((((&ii, &jj), &code), aux), tk)) in eis[e0..e1]
                         .iter()
                         .zip(js[e0..e1].iter())
