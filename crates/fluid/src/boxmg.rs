@@ -236,7 +236,9 @@ impl Level {
             .iter_mut()
             .for_each(|v| v.iter_mut().for_each(|x| *x = 0.0));
         let p = self.pad;
-        for k in 0..self.len {
+        // every active cell lies on a line, and the lines run in cell order: the same sums in
+        // the same order as over all cells
+        for k in self.lines.iter().flat_map(|&(k0, k1)| k0..k1) {
             if self.mask[k] == 0.0 {
                 continue;
             }
@@ -260,23 +262,32 @@ impl Level {
         }
     }
 
+    /// `inv` and `sc` from `diag` and `c`, over the lines: the cells off every line are
+    /// inactive, and their 0 from [`Level::empty`] is never overwritten.
     fn refresh_inv(&mut self) {
-        for ((iv, &d), &m) in self.inv.iter_mut().zip(&self.diag).zip(&self.mask) {
-            *iv = if m != 0.0 && d != 0.0 { 1.0 / d } else { 0.0 };
-        }
         let p = self.pad;
         let [_, s1, s2] = self.strides();
         let c = &self.c;
-        for (k, (sc, &iv)) in self.sc.iter_mut().zip(&self.inv).enumerate() {
-            let i = p + k;
-            *sc = [
-                c[0][i - 1] * iv,
-                c[0][i] * iv,
-                c[1][i - s1] * iv,
-                c[1][i] * iv,
-                c[2][i - s2] * iv,
-                c[2][i] * iv,
-            ];
+        for &(k0, k1) in &self.lines {
+            let cells = self.diag[k0..k1].iter().zip(&self.mask[k0..k1]);
+            for (iv, (&d, &m)) in self.inv[k0..k1].iter_mut().zip(cells) {
+                *iv = if m != 0.0 && d != 0.0 { 1.0 / d } else { 0.0 };
+            }
+            for (k, (sc, &iv)) in self.sc[k0..k1]
+                .iter_mut()
+                .zip(&self.inv[k0..k1])
+                .enumerate()
+            {
+                let i = p + k0 + k;
+                *sc = [
+                    c[0][i - 1] * iv,
+                    c[0][i] * iv,
+                    c[1][i - s1] * iv,
+                    c[1][i] * iv,
+                    c[2][i - s2] * iv,
+                    c[2][i] * iv,
+                ];
+            }
         }
     }
 }
@@ -356,9 +367,9 @@ pub struct BoxPcg {
     levels: Vec<Level>,
     /// Box cell of every compact row of the matrix given to [`BoxPcg::new`].
     cells: Vec<u32>,
-    /// Per compact row and slot: the axis whose forward coupling the entry is, or 3 (no entry /
-    /// the backward coupling, which is the neighbour's forward one).
-    slots: Vec<[u8; 6]>,
+    /// The forward couplings of the matrix given to [`BoxPcg::new`]: (compact row, slot, axis)
+    /// of each, in row order (a backward coupling is the neighbour's forward one).
+    forward: Vec<(u32, u8, u8)>,
     coarsest: std::cell::RefCell<Coarsest>,
     /// Row sums (0 in inactive cells), unpadded.
     row_sums: Vec<f64>,
@@ -432,7 +443,11 @@ impl BoxPcg {
             row_sums: vec![0.0; f.len],
             levels,
             cells: cells.to_vec(),
-            slots,
+            forward: (0..a.len())
+                .flat_map(|r| (0..6).map(move |q| (r, q)))
+                .filter(|&(r, q)| slots[r][q] != SLOT_NONE)
+                .map(|(r, q)| (r as u32, q as u8, slots[r][q]))
+                .collect(),
             coarsest: std::cell::RefCell::new(coarsest),
             scratch: std::cell::RefCell::new(scratch),
             vecs,
@@ -446,15 +461,12 @@ impl BoxPcg {
     pub fn refresh(&mut self, a: &Stencil) {
         let f = &mut self.levels[0];
         let p = f.pad;
-        for (r, (&c, sl)) in self.cells.iter().zip(&self.slots).enumerate() {
-            let c = c as usize;
-            f.diag[c] = a.diag[r];
-            for q in 0..6 {
-                let s = sl[q] as usize;
-                if s < 3 {
-                    f.c[s][p + c] = a.coef[r][q];
-                }
-            }
+        for (&c, &d) in self.cells.iter().zip(&a.diag) {
+            f.diag[c as usize] = d;
+        }
+        for &(r, q, s) in &self.forward {
+            let c = self.cells[r as usize] as usize;
+            f.c[s as usize][p + c] = a.coef[r as usize][q as usize];
         }
         for l in 0..self.levels.len() - 1 {
             let (lo, hi) = self.levels.split_at_mut(l + 1);
@@ -468,7 +480,8 @@ impl BoxPcg {
         // row sums of the fine matrix
         let f = &self.levels[0];
         let st = f.strides();
-        for k in 0..f.len {
+        // off the lines every cell is inactive: its row sum stays the 0 it was created with
+        for k in f.lines.iter().flat_map(|&(k0, k1)| k0..k1) {
             let mut s = f.diag[k];
             for (a, &sa) in st.iter().enumerate() {
                 s += f.c[a][p + k] + f.c[a][p + k - sa];
