@@ -113,6 +113,13 @@ struct MomRow {
     free: bool,
 }
 
+/// See [`FluidSolver::grows`].
+#[derive(Debug, Clone, Default)]
+struct GradRows {
+    avg: Vec<[u32; 2]>,
+    bnd: Vec<u32>,
+}
+
 /// One face term of a pressure row: axis, momentum row of the face, and what it does.
 #[derive(Debug, Clone, Copy)]
 struct PTerm {
@@ -148,6 +155,8 @@ struct StepWork {
     qs: [Vec<f64>; 3],
     /// k_f = open A φ_f / (ρ a_P) per momentum row.
     kf: [Vec<f64>; 3],
+    /// 1/a_P per momentum row (one division per row and step; the correctors multiply).
+    id: [Vec<f64>; 3],
     b: Vec<f64>,
     pc: Vec<f64>,
     mp: Vec<f64>,
@@ -192,11 +201,20 @@ pub struct FluidSolver {
     last: StepStats,
     totals: RunTotals,
     mrows: [Vec<MomRow>; 3],
+    /// Per axis: the pressure-gradient cells of every momentum row ([`MomRow::avg`]) and the
+    /// rows whose face is on the domain boundary: the velocity correction's compact copy of
+    /// the rows (8 bytes a row instead of the 184 of a [`MomRow`]).
+    grows: [GradRows; 3],
     /// open fraction × face area per face.
     oa: [Vec<f64>; 3],
-    /// Fixed faces on the domain boundary: (axis, face, +1 inflow side low / −1 high).
-    fixed_bnd: Vec<(u8, u32, bool)>,
+    /// Fixed faces on the domain boundary: (axis, face, +1 if the domain lies on the high side
+    /// (an inflow is a positive flux), −1 if on the low side).
+    fixed_bnd: Vec<(u32, u32, f64)>,
     prows: Vec<PRow>,
+    /// [`PRow::faces`] of every pressure row, and the rows with an open outlet face: the
+    /// right-hand side's compact copy (24 bytes a row instead of a [`PRow`]'s 100).
+    pfaces: Vec<[[u32; 2]; 3]>,
+    poutlets: Vec<u32>,
     /// The multigrid of the pressure CG, built at the first step that uses it.
     pmg: Option<PressureMg>,
     work: StepWork,
@@ -216,21 +234,22 @@ enum PressureMg {
 /// Normal pressure gradient at the face of momentum row `mr` (see [`grad_p`]): interior faces
 /// without the boundary cases.
 #[inline(always)]
-fn row_grad_p(fs: &FaceSet, mr: &MomRow, p: &[f64], h: f64) -> f64 {
+fn row_grad_p(fs: &FaceSet, mr: &MomRow, p: &[f64], ih: f64) -> f64 {
     if mr.interior {
         let [l, r] = mr.avg;
-        (p[r as usize] - p[l as usize]) / h
+        (p[r as usize] - p[l as usize]) * ih
     } else {
-        grad_p(fs, p, h, mr.f as usize)
+        grad_p(fs, p, ih, mr.f as usize)
     }
 }
 
-/// Normal pressure gradient at face `f` of `fs` (cell spacing `h` along the face normal).
-fn grad_p(fs: &FaceSet, p: &[f64], h: f64, f: usize) -> f64 {
+/// Normal pressure gradient at face `f` of `fs`; `ih` = 1/h, h the cell spacing along the face
+/// normal (multiplied, not divided: a division costs as much as a dozen multiplications).
+fn grad_p(fs: &FaceSet, p: &[f64], ih: f64, f: usize) -> f64 {
     match (fs.lo[f], fs.hi[f]) {
-        (l, r) if l != NONE && r != NONE => (p[r as usize] - p[l as usize]) / h,
-        (l, _) if l != NONE => (fs.pb[f] - p[l as usize]) / (0.5 * h),
-        (_, r) if r != NONE => (p[r as usize] - fs.pb[f]) / (0.5 * h),
+        (l, r) if l != NONE && r != NONE => (p[r as usize] - p[l as usize]) * ih,
+        (l, _) if l != NONE => (fs.pb[f] - p[l as usize]) * (2.0 * ih),
+        (_, r) if r != NONE => (p[r as usize] - fs.pb[f]) * (2.0 * ih),
         _ => 0.0,
     }
 }
@@ -278,7 +297,8 @@ struct RowInputs<'a> {
     force: &'a [f64],
     u: &'a [Vec<f64>; 3],
     a: usize,
-    dt: f64,
+    /// 1/Δt.
+    idt: f64,
     nu: f64,
     ih: [f64; 3],
     /// g_a − (∇p_imposed)_a / ρ.
@@ -300,7 +320,7 @@ impl<'a> RowInputs<'a> {
             force,
             u,
             a,
-            dt,
+            idt: 1.0 / dt,
             nu: ph.nu,
             ih: std::array::from_fn(|d| 1.0 / grid.h[d]),
             accel0: ph.gravity[a] - ph.pressure_gradient[a] / ph.rho,
@@ -339,20 +359,26 @@ fn assemble_rows<const CONV: u8>(mrows: &[MomRow], inp: &RowInputs, (diag, coef,
         .zip(coef.iter_mut())
         .zip(rhs.iter_mut())
     {
-        let (d, c, b) = if mr.free {
-            mom_row::<CONV, true>(mr, inp)
+        let (d, b) = if mr.free {
+            mom_row::<CONV, true>(mr, inp, mc)
         } else {
-            mom_row::<CONV, false>(mr, inp)
+            mom_row::<CONV, false>(mr, inp, mc)
         };
         *md = d;
-        *mc = c;
         *rb = b;
     }
 }
 
-/// One momentum row (see [`assemble_rows`]); `FREE`: all six neighbours are free faces.
+/// One momentum row (see [`assemble_rows`]): diagonal and right-hand side, the off-diagonals
+/// written into `coefs` (straight into the matrix: a local array returned by value went through
+/// the stack, and its 16-byte reloads of 8-byte stores stalled); `FREE`: all six neighbours are
+/// free faces.
 #[inline(always)]
-fn mom_row<const CONV: u8, const FREE: bool>(mr: &MomRow, inp: &RowInputs) -> (f64, [f64; 6], f64) {
+fn mom_row<const CONV: u8, const FREE: bool>(
+    mr: &MomRow,
+    inp: &RowInputs,
+    coefs: &mut [f64; 6],
+) -> (f64, f64) {
     let a = inp.a;
     let ua = &inp.u[a][..];
     // a free neighbour is always a face (never ZERO); a value beyond it may be ZERO
@@ -360,13 +386,15 @@ fn mom_row<const CONV: u8, const FREE: bool>(mr: &MomRow, inp: &RowInputs) -> (f
     let value_far = |i: u32| face_value::<false>(ua, i);
     let f = mr.f as usize;
     let [l, r] = mr.avg;
-    let pf = inp.phif[f];
     let sf = 0.5 * (inp.force[l as usize] + inp.force[r as usize]);
+    let pf = inp.phif[f];
     let accel = inp.accel0 + sf / (inp.rho * pf);
     let uo = ua[f];
-    let mut diag = 1.0 / inp.dt;
-    let mut b = uo / inp.dt + accel;
-    let mut coefs = [0.0; 6];
+    let mut diag = inp.idt;
+    let mut b = uo * inp.idt + accel;
+    if !FREE {
+        *coefs = [0.0; 6];
+    }
     let mut ns = 0;
     for d in 0..3 {
         // Advecting velocities on the -d and +d faces of the momentum control volume
@@ -426,12 +454,15 @@ fn mom_row<const CONV: u8, const FREE: bool>(mr: &MomRow, inp: &RowInputs) -> (f
                         value_far(if far == NONE { ZERO } else { far })
                     };
                     let den = ud - uu_;
-                    let psi = (2.0 * (uu_ - uuu) / den).clamp(0.0, 1.0);
-                    // no upwind-upwind value (the neighbour is a wall or fixed), or
-                    // a flat profile: no correction (ψ = 0 subtracts ±0)
-                    let ok = (out || far != NONE) && den.abs() > 1e-300;
-                    let psi = if ok { psi } else { 0.0 };
-                    b -= f_out * 0.5 * psi * den * ih;
+                    // ψ(r)·(u_D − u_U) with r = 2 (u_U − u_UU)/(u_D − u_U), without the division:
+                    // ψ ∈ [0, 1] clamps 2 (u_U − u_UU) between 0 and u_D − u_U (a flat profile,
+                    // u_D = u_U, gives 0)
+                    let num = 2.0 * (uu_ - uuu);
+                    let psi_den = num.max(den.min(0.0)).min(den.max(0.0));
+                    // no upwind-upwind value (the neighbour is a wall or fixed): no correction
+                    let ok = out || far != NONE;
+                    let psi_den = if ok { psi_den } else { 0.0 };
+                    b -= f_out * 0.5 * psi_den * ih;
                 }
             }
         }
@@ -452,7 +483,7 @@ fn mom_row<const CONV: u8, const FREE: bool>(mr: &MomRow, inp: &RowInputs) -> (f
             }
         }
     }
-    (diag, coefs, b)
+    (diag, b)
 }
 
 impl FluidSolver {
@@ -766,9 +797,12 @@ impl FluidSolver {
             last: StepStats::default(),
             totals: RunTotals::default(),
             mrows: Default::default(),
+            grows: Default::default(),
             oa: Default::default(),
             fixed_bnd: Vec::new(),
             prows: Vec::new(),
+            pfaces: Vec::new(),
+            poutlets: Vec::new(),
             pmg: None,
             work: StepWork::default(),
             pool: None,
@@ -852,11 +886,18 @@ impl FluidSolver {
             }
             mat.finalize();
             self.mom[a] = mat;
+            self.grows[a] = GradRows {
+                avg: rows.iter().map(|r| r.avg).collect(),
+                bnd: (0..rows.len() as u32)
+                    .filter(|&r| !rows[r as usize].interior)
+                    .collect(),
+            };
             self.mrows[a] = rows;
             let w = &mut self.work;
             w.x[a] = vec![0.0; fs.rows.len()];
             w.au[a] = vec![0.0; fs.rows.len()];
             w.kf[a] = vec![0.0; fs.rows.len()];
+            w.id[a] = vec![0.0; fs.rows.len()];
             w.ut[a] = vec![0.0; grid.nfaces(a)];
             w.flux[a] = vec![0.0; grid.nfaces(a)];
             w.qs[a] = vec![0.0; grid.nfaces(a)];
@@ -867,9 +908,9 @@ impl FluidSolver {
             for f in 0..grid.nfaces(a) {
                 if fs.fixed[f] {
                     if fs.lo[f] == NONE {
-                        self.fixed_bnd.push((a as u8, f as u32, true));
+                        self.fixed_bnd.push((a as u32, f as u32, 1.0));
                     } else if fs.hi[f] == NONE {
-                        self.fixed_bnd.push((a as u8, f as u32, false));
+                        self.fixed_bnd.push((a as u32, f as u32, -1.0));
                     }
                 }
             }
@@ -925,6 +966,10 @@ impl FluidSolver {
         }
         pm.finalize();
         self.pmat = pm;
+        self.pfaces = self.prows.iter().map(|pr| pr.faces).collect();
+        self.poutlets = (0..np as u32)
+            .filter(|&r| self.prows[r as usize].has_outlet)
+            .collect();
         self.work.b = Vec::new();
         self.work.pc = vec![0.0; np];
         self.work.mp = vec![0.0; np];
@@ -1106,7 +1151,7 @@ impl FluidSolver {
     }
 
     fn grad_p(&self, a: usize, f: usize) -> f64 {
-        grad_p(&self.faces[a], &self.p, self.grid.h[a], f)
+        grad_p(&self.faces[a], &self.p, 1.0 / self.grid.h[a], f)
     }
 
     /// Change the time step Δt (the coupling chooses Δt_CFD after the geometry is known).
@@ -1163,13 +1208,13 @@ impl FluidSolver {
             for a in 0..3 {
                 let fs = &self.faces[a];
                 let w = &mut self.work;
-                let h = grid.h[a];
+                let ih = 1.0 / grid.h[a];
                 w.b.clear();
                 w.b.extend(
                     self.mrows[a]
                         .iter()
                         .zip(&self.rhs[a])
-                        .map(|(mr, &r)| r - row_grad_p(fs, mr, &self.p, h) / rho),
+                        .map(|(mr, &r)| r - row_grad_p(fs, mr, &self.p, ih) / rho),
                 );
                 for (x, &f) in w.x[a].iter_mut().zip(&fs.rows) {
                     *x = self.u[a][f as usize];
@@ -1232,14 +1277,15 @@ impl FluidSolver {
             let fs = &self.faces[a];
             let us = &self.inputs.u_s[a];
             let faces = self.oa[a].iter().zip(&self.phif[a]);
-            let cells = fs.lo.iter().zip(&fs.hi);
-            for ((qs, (&oa, &pf)), (&l, &r)) in w.qs[a].iter_mut().zip(faces).zip(cells) {
-                *qs = if l != NONE && r != NONE {
-                    let us = 0.5 * (us[l as usize] + us[r as usize]);
-                    oa * (1.0 - pf) * us
-                } else {
-                    -0.0
-                };
+            let cells = fs.lo.iter().zip(&fs.hi).zip(&fs.avg);
+            for ((qs, (&oa, &pf)), ((&l, &r), &[al, ar])) in
+                w.qs[a].iter_mut().zip(faces).zip(cells)
+            {
+                // the face average's cells are always valid (a boundary face's one cell twice),
+                // so the value is computed for every face and selected without a branch
+                let us = 0.5 * (us[al as usize] + us[ar as usize]);
+                let q = oa * (1.0 - pf) * us;
+                *qs = if l != NONE && r != NONE { q } else { -0.0 };
             }
         }
         for corr in 0..nm.n_correctors {
@@ -1284,14 +1330,21 @@ impl FluidSolver {
             stats.p_iterations.push(st.iterations);
             stats.p_residuals.push(st.final_residual);
             // velocity correction
+            let irho = 1.0 / rho;
             for a in 0..3 {
                 let fs = &self.faces[a];
-                let h = grid.h[a];
-                let (u, ut) = (&mut self.u[a], &w.ut[a]);
-                for (mr, &d) in self.mrows[a].iter().zip(&self.mom[a].diag) {
-                    let f = mr.f as usize;
-                    let g = row_grad_p(fs, mr, &self.p, h);
-                    u[f] = ut[f] - g / (rho * d);
+                let ih = 1.0 / grid.h[a];
+                let (u, ut, gr, p) = (&mut self.u[a], &w.ut[a], &self.grows[a], &self.p);
+                // every row as if interior (a boundary row's `avg` is its cell twice), then the
+                // boundary rows again with their boundary pressure
+                for ((&f, &[l, r]), &id) in fs.rows.iter().zip(&gr.avg).zip(&w.id[a]) {
+                    let g = (p[r as usize] - p[l as usize]) * ih;
+                    u[f as usize] = ut[f as usize] - g * (id * irho);
+                }
+                for &r in &gr.bnd {
+                    let (r, f) = (r as usize, fs.rows[r as usize] as usize);
+                    let g = grad_p(fs, p, ih, f);
+                    u[f] = ut[f] - g * (w.id[a][r] * irho);
                 }
             }
         }
@@ -1397,17 +1450,22 @@ impl FluidSolver {
     /// k_f per momentum row and the pressure matrix (its sparsity is fixed, see `build_plans`).
     fn assemble_pressure(&mut self, rho: f64) {
         let grid = self.grid;
+        let irho = 1.0 / rho;
         for a in 0..3 {
-            let (kf, oa, phif) = (&mut self.work.kf[a], &self.oa[a], &self.phif[a]);
-            for ((k, &f), &d) in kf
+            let w = &mut self.work;
+            let (kf, id, oa, phif) = (&mut w.kf[a], &mut w.id[a], &self.oa[a], &self.phif[a]);
+            for (((k, i), &f), &d) in kf
                 .iter_mut()
+                .zip(id.iter_mut())
                 .zip(&self.faces[a].rows)
                 .zip(&self.mom[a].diag)
             {
                 let f = f as usize;
-                *k = oa[f] * phif[f] / (rho * d);
+                *i = 1.0 / d;
+                *k = oa[f] * phif[f] * (*i * irho);
             }
         }
+        let ih: [f64; 3] = std::array::from_fn(|a| 1.0 / grid.h[a]);
         let kf = &self.work.kf;
         let pm = &mut self.pmat;
         for ((pr, pd), pc) in self
@@ -1421,13 +1479,12 @@ impl FluidSolver {
             let mut ns = 0;
             for t in &pr.terms[..pr.nterms as usize] {
                 let a = t.axis as usize;
-                let h = grid.h[a];
-                let k = kf[a][t.mrow as usize];
+                let k = kf[a][t.mrow as usize] * ih[a];
                 if t.kind == 0 {
-                    diag += k / (0.5 * h);
+                    diag += 2.0 * k;
                 } else {
-                    diag += k / h;
-                    coefs[ns] = -k / h;
+                    diag += k;
+                    coefs[ns] = -k;
                     ns += 1;
                 }
             }
@@ -1453,14 +1510,14 @@ impl FluidSolver {
             // U_t = (b − Σ a_nb u_nb) / a_P on the rows; a fixed face keeps its value (copied
             // into `ut` once per step, before the first corrector)
             self.mom[a].apply_offdiag(x, au);
-            for (((&f, &d), &rhs), &h) in fs
+            for (((&f, &id), &rhs), &h) in fs
                 .rows
                 .iter()
-                .zip(&self.mom[a].diag)
+                .zip(&w.id[a])
                 .zip(&self.rhs[a])
                 .zip(au.iter())
             {
-                ut[f as usize] = (rhs - h) / d;
+                ut[f as usize] = (rhs - h) * id;
             }
             let faces = self.oa[a].iter().zip(&self.phif[a]).zip(ut.iter());
             for ((fl, ((&oa, &pf), &ut)), &qs) in w.flux[a].iter_mut().zip(faces).zip(&w.qs[a]) {
@@ -1468,28 +1525,35 @@ impl FluidSolver {
             }
         }
         let mut qin = 0.0;
-        for &(a, f, low) in &self.fixed_bnd {
+        // branch-free (the sign alternates from face to face); q · (−1) is −q exactly
+        for &(a, f, sign) in &self.fixed_bnd {
             let q = w.flux[a as usize][f as usize];
-            qin += if low { q.max(0.0) } else { (-q).max(0.0) };
+            qin += (sign * q).max(0.0);
         }
         let flux = &w.flux;
-        for (pr, pb) in self.prows.iter().zip(self.prhs.iter_mut()) {
+        for (pf, pb) in self.pfaces.iter().zip(self.prhs.iter_mut()) {
             let mut b = 0.0;
             for a in 0..3 {
-                let [fl, fh] = pr.faces[a];
+                let [fl, fh] = pf[a];
                 b += flux[a][fl as usize] - flux[a][fh as usize];
-                if !pr.has_outlet {
-                    continue;
-                }
+            }
+            *pb = b;
+        }
+        // an open outlet face adds k_f p_b / (h/2)
+        for &r in &self.poutlets {
+            let pr = &self.prows[r as usize];
+            let mut b = self.prhs[r as usize];
+            for a in 0..3 {
                 for (side, &f) in pr.faces[a].iter().enumerate() {
                     let mrow = pr.outlet[a][side];
                     if mrow != NONE {
-                        b += w.kf[a][mrow as usize] / (0.5 * grid.h[a])
+                        b += w.kf[a][mrow as usize]
+                            * (2.0 / grid.h[a])
                             * self.faces[a].pb[f as usize];
                     }
                 }
             }
-            *pb = b;
+            self.prhs[r as usize] = b;
         }
         qin
     }
@@ -1648,20 +1712,23 @@ mod tests {
             let inp = RowInputs::new(fields, a, &grid, s.cfg.numerics.dt, &ph);
             for mr in s.mrows[a].iter().filter(|m| m.free) {
                 free_rows += 1;
-                let bits = |(d, c, b): (f64, [f64; 6], f64)| {
+                // the output array starts as garbage: the kernels must write all of it
+                let bits = |row: fn(&MomRow, &RowInputs, &mut [f64; 6]) -> (f64, f64)| {
+                    let mut c = [f64::NAN; 6];
+                    let (d, b) = row(mr, &inp, &mut c);
                     (d.to_bits(), c.map(f64::to_bits), b.to_bits())
                 };
                 assert_eq!(
-                    bits(mom_row::<CENTRAL, true>(mr, &inp)),
-                    bits(mom_row::<CENTRAL, false>(mr, &inp))
+                    bits(mom_row::<CENTRAL, true>),
+                    bits(mom_row::<CENTRAL, false>)
                 );
                 assert_eq!(
-                    bits(mom_row::<UPWIND, true>(mr, &inp)),
-                    bits(mom_row::<UPWIND, false>(mr, &inp))
+                    bits(mom_row::<UPWIND, true>),
+                    bits(mom_row::<UPWIND, false>)
                 );
                 assert_eq!(
-                    bits(mom_row::<LIMITED, true>(mr, &inp)),
-                    bits(mom_row::<LIMITED, false>(mr, &inp))
+                    bits(mom_row::<LIMITED, true>),
+                    bits(mom_row::<LIMITED, false>)
                 );
             }
         }
