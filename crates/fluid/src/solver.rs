@@ -454,9 +454,9 @@ fn mom_row<const CONV: u8, const FREE: bool>(
                         value_far(if far == NONE { ZERO } else { far })
                     };
                     let den = ud - uu_;
-                    // ψ(r)·(u_D − u_U) with r = 2 (u_U − u_UU)/(u_D − u_U), without the division:
-                    // ψ ∈ [0, 1] clamps 2 (u_U − u_UU) between 0 and u_D − u_U (a flat profile,
-                    // u_D = u_U, gives 0)
+                    // ψ(r)·(u_D − u_U) with r = (u_U − u_UU)/(u_D − u_U) and ψ = clamp(2r, 0, 1),
+                    // without the division: 2 (u_U − u_UU) clamped between 0 and u_D − u_U (a
+                    // flat profile, u_D = u_U, gives 0)
                     let num = 2.0 * (uu_ - uuu);
                     let psi_den = num.max(den.min(0.0)).min(den.max(0.0));
                     // no upwind-upwind value (the neighbour is a wall or fixed): no correction
